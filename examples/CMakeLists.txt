@@ -1,0 +1,6 @@
+file(GLOB examples CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+foreach(f ${examples})
+  get_filename_component(name ${f} NAME_WE)
+  add_executable(example_${name} ${f})
+  target_link_libraries(example_${name} PRIVATE mapprior::data mapprior::io)
+endforeach()

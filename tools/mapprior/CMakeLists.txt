@@ -1,0 +1,10 @@
+file(GLOB cli_srcs CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+add_executable(mapprior_cli ${cli_srcs})
+set_target_properties(mapprior_cli PROPERTIES OUTPUT_NAME mapprior RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+target_include_directories(mapprior_cli PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(mapprior_cli PRIVATE mapprior::core mapprior::io mapprior::data mapprior::eval
+                      CLI11::CLI11 ${OpenCV_LIBS})
+if(TARGET mapprior_model)
+  target_link_libraries(mapprior_cli PRIVATE mapprior::model)
+  target_compile_definitions(mapprior_cli PRIVATE MAPPRIOR_HAVE_MODEL=1)
+endif()

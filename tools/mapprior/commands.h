@@ -1,0 +1,27 @@
+#pragma once
+// The CLI's command registry. Each cmd_<name>.cpp defines register_<name>(), which adds its
+// subcommand(s) to the app, binds options to a library Options struct, and adds a Command whose
+// run() calls the library. No logic lives here beyond option parsing.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+namespace mapprior::cli {
+
+struct Command {
+  CLI::App* app;               // the (sub)command this runs for
+  std::function<int()> run;    // returns the exit code
+};
+
+using Registry = std::vector<Command>;
+
+void register_render(CLI::App& app, Registry& reg);
+void register_dataset(CLI::App& app, Registry& reg);
+void register_eval(CLI::App& app, Registry& reg);
+void register_info(CLI::App& app, Registry& reg);
+void register_train(CLI::App& app, Registry& reg);
+void register_export(CLI::App& app, Registry& reg);
+
+}  // namespace mapprior::cli
