@@ -23,6 +23,8 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "Worker threads (default: all cores)")
       ->check(CLI::NonNegativeNumber);
   app.require_subcommand(1);
+  // Every option shows its default in --help; subcommands inherit this.
+  app.option_defaults()->always_capture_default();
   app.fallthrough();
 
   cli::Registry reg;

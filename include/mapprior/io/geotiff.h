@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "mapprior/core/layout_raster.h"
 
@@ -22,15 +23,31 @@ struct GeoTiffOptions {
   bool separate = false;                // one single-band file per class: <stem>_<class>.tif
   int nodata = 0;                       // nodata value written where the raster is not mapped
   bool write_nodata = true;             // set nodata when the raster has a valid mask
+  // Throws InputError when a field is out of range (tile size not a multiple of 16 ...).
+  void check() const;
 };
+
+// Nodata: when raster.valid() is non-empty, unmapped pixels hold `nodata` in every band, the
+// bands carry that nodata value (what gdalinfo and QGIS show) and an internal per-dataset mask
+// records exactly which pixels are mapped, because 0 is also the value of an absent class.
+// Reserved metadata tags: MAPPRIOR_VERSION, MAPPRIOR_PROBABILITY (1 = values are p * 255),
+// MAPPRIOR_CRS_OFFSET ("x y": the local frame's offset, so local coordinates round-trip) and,
+// for separate files, MAPPRIOR_CLASS.
 
 // Writes raster.metadata as GDAL metadata tags (model, seed, route, version ...), band
 // descriptions = class names, CRS and geotransform from raster.geo. Throws OutputError.
 void write_geotiff(const LayoutRaster& raster, const fs::path& path,
                    const GeoTiffOptions& options = {});
 
+// Paths written by write_geotiff with options.separate: <dir>/<stem>_<class>.tif, in class order.
+std::vector<fs::path> separate_geotiff_paths(const fs::path& path);
+
 // Reads a 6-band uint8 (or float [0,1]) GeoTIFF layer stack. Bands are matched to classes by
 // description when present, else by order. Throws InputError naming the file and the problem.
+// uint8: probability when tagged MAPPRIOR_PROBABILITY=1 or when a value other than 0/255 occurs;
+// bands holding only 0/1 are class masks scaled to 0/255. float32/64: p in [0, 1], stored p * 255.
+// The mask (per-dataset mask, else per-band nodata: unmapped where every band is nodata) fills
+// raster.valid(); a file with no mask leaves it empty.
 LayoutRaster read_geotiff(const fs::path& path);
 
 // Routes GDAL's own messages into the project logger (idempotent; call before any GDAL use).
