@@ -1,0 +1,276 @@
+#pragma once
+// The metrics of DESIGN §7: IoU, linear and RBF MMD, ECE, and layout statistics.
+// All accumulators stream: add() one window (or a whole raster) at a time, then result().
+//
+//   IoUAccumulator iou;  EceAccumulator ece;  LinearMmd mmd(6 * 192 * 192);
+//   for (...) { iou.add(prob, gt, 192, 192); ece.add(prob, gt, 192, 192); mmd.add_real(gt); }
+//   IoUResult r = iou.result();        // r.classes[c].iou, r.miou (nullopt: no class present)
+//   LayoutStats s = layout_stats(raster);   // s.junctions_per_km(), s.seam_score() ...
+//   nlohmann::json j = to_json(r);
+//
+// Conventions shared by every metric:
+// - Arrays are plane-major: classes x height x width, row-major planes.
+// - float inputs are probabilities in [0, 1]; uint8 inputs of ground truth are binary (nonzero =
+//   on); uint8 probability inputs (LayoutRaster) are p * 255.
+// - Pixels where a valid mask is 0 are left out of every count.
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
+
+#include "mapprior/core/classes.h"
+#include "mapprior/core/layout_raster.h"
+
+namespace mapprior {
+
+// ---------------------------------------------------------------------------------------------
+// IoU
+
+// The paper's threshold sweep {0.30, 0.35, ..., 0.70}; index 4 is 0.5. A pixel is predicted
+// on at threshold t when p >= t (as BEVFusion's evaluation does).
+inline constexpr int kNumIoUThresholds = 9;
+inline constexpr int kIoUThreshold050 = 4;
+inline double iou_threshold(int i) { return (30 + 5 * i) / 100.0; }
+
+struct ClassIoU {
+  bool present = false;            // the ground truth has at least one on pixel of this class
+  std::uint64_t gt_pixels = 0;     // on pixels in the ground truth (valid pixels only)
+  std::array<std::uint64_t, kNumIoUThresholds> intersection{};
+  std::array<std::uint64_t, kNumIoUThresholds> union_{};
+  double iou = 0;                  // at threshold 0.5; meaningful only when present
+  double best_iou = 0;             // max over the 9 thresholds (lowest threshold wins ties)
+  double best_threshold = 0.5;
+  double iou_at(int i) const;      // Σ intersection / Σ union at threshold i (0 when union is 0)
+};
+
+struct IoUResult {
+  std::vector<ClassIoU> classes;
+  std::optional<double> miou;       // mean IoU@0.5 over present classes; nullopt if none present
+  std::optional<double> miou_best;  // mean of per-class best-threshold IoU over present classes
+};
+
+// Dataset-level IoU: Σ intersection / Σ union over every window added, per class.
+class IoUAccumulator {
+ public:
+  explicit IoUAccumulator(int classes = kNumClasses);
+  // pred: probabilities, gt: nonzero = on, valid: height*width (nonzero = counted) or null.
+  void add(const float* pred, const std::uint8_t* gt, int height, int width,
+           const std::uint8_t* valid = nullptr);
+  // pred values are p * 255 (a 0/255 map is a hard prediction), gt is binary (nonzero = on).
+  void add_u8(const std::uint8_t* pred, const std::uint8_t* gt, int height, int width,
+              const std::uint8_t* valid = nullptr);
+  // gt: on where >= 128. Pixels invalid in either raster are left out. Sizes must match.
+  void add(const LayoutRaster& pred, const LayoutRaster& gt);
+  void merge(const IoUAccumulator& other);
+  IoUResult result() const;
+  int classes() const { return classes_; }
+
+ private:
+  void count(int c, int k, bool gt_on);
+  int classes_;
+  // Per class, a histogram over k = how many thresholds the prediction reaches (0..9), split by
+  // ground truth: intersection(t_i) = Σ_{k>i} pos[k], union(t_i) = Σ pos + Σ_{k>i} neg[k].
+  std::vector<std::array<std::uint64_t, kNumIoUThresholds + 1>> pos_, neg_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// MMD
+
+// The paper's MMD: linear kernel on binarised, flattened maps, ‖mean(X) − mean(Y)‖², no scaling.
+// X = real (ground-truth) windows, Y = generated (predicted) windows. Streams: keeps per-dimension
+// on-counts only. Binarisation: float p >= 0.5; uint8 nonzero (binary 0/1 or 0/255 input).
+class LinearMmd {
+ public:
+  explicit LinearMmd(std::size_t dims);
+  void add_real(const std::uint8_t* window);
+  void add_real(const float* window);
+  void add_generated(const std::uint8_t* window);
+  void add_generated(const float* window);
+  // Throws InputError when either set is empty.
+  double value() const;
+  std::uint64_t real_count() const { return n_x_; }
+  std::uint64_t generated_count() const { return n_y_; }
+  std::size_t dims() const { return dims_; }
+
+ private:
+  std::size_t dims_;
+  std::vector<std::uint32_t> sum_x_, sum_y_;
+  std::uint64_t n_x_ = 0, n_y_ = 0;
+};
+
+struct RbfMmdOptions {
+  int pool = 4;              // average-pooling factor (192 -> 48); H and W must divide by it
+  int max_windows = 2000;    // per set; more are reservoir-subsampled with `seed` (0 = keep all)
+  std::uint64_t seed = 1;    // reservoir sampling seed
+  double sigma2 = 0;         // kernel bandwidth σ²; 0 = median heuristic (see rbf_mmd)
+  void check() const;
+};
+
+struct RbfMmdResult {
+  double mmd2 = 0;           // unbiased U-statistic of MMD² (can be slightly negative)
+  double sigma2 = 0;         // bandwidth used
+  double median_sq_dist = 0; // median pairwise squared distance of the pooled set
+  std::size_t n_real = 0, n_generated = 0;
+};
+
+// MMD² with the Gaussian kernel k(a, b) = exp(-‖a − b‖² / (2σ²)), unbiased U-statistic:
+//   MMD²_u = Σ_{i≠j} k(x_i,x_j)/(n(n−1)) + Σ_{i≠j} k(y_i,y_j)/(m(m−1)) − 2 Σ_{i,j} k(x_i,y_j)/(nm).
+// Columns are samples (dims x n and dims x m), n, m >= 2. sigma2 <= 0 selects the median
+// heuristic: σ² = median of ‖z_i − z_j‖² over all pairs i < j of the pooled set Z = X ∪ Y (mean of
+// the two middle values for an even count); if that median is 0, the mean of the non-zero
+// squared distances; if all are 0, σ² = 1 (then MMD² = 0).
+RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double sigma2 = 0);
+
+// Streams windows into rbf_mmd(): each window is binarised (as LinearMmd), then average-pooled by
+// options.pool per class plane (a 6x192x192 window becomes a 6x48x48 = 13824-vector in [0, 1]).
+class RbfMmd {
+ public:
+  RbfMmd(int classes, int height, int width, RbfMmdOptions options = {});
+  void add_real(const std::uint8_t* window);
+  void add_real(const float* window);
+  void add_generated(const std::uint8_t* window);
+  void add_generated(const float* window);
+  // Throws InputError when a set has fewer than 2 windows.
+  RbfMmdResult result() const;
+  std::size_t pooled_dims() const { return dims_; }
+
+ private:
+  struct Set {
+    std::vector<std::vector<float>> kept;
+    std::uint64_t seen = 0;
+  };
+  template <typename T>
+  void add(Set& set, const T* window);
+  int classes_, height_, width_;
+  RbfMmdOptions options_;
+  std::size_t dims_;
+  std::uint64_t rng_state_;
+  Set real_, generated_;
+};
+
+// ---------------------------------------------------------------------------------------------
+// ECE
+
+struct EceBin {
+  std::uint64_t n = 0;
+  double sum_p = 0;       // Σ p (confidence = sum_p / n)
+  std::uint64_t on = 0;   // ground-truth positives (accuracy = on / n)
+};
+
+struct EceResult {
+  std::optional<double> ece;       // over (pixel, class) samples of the present classes
+  std::optional<double> ece_all;   // over every class, absent ones included
+  std::vector<std::optional<double>> class_ece;  // per class; nullopt when the class has no samples
+  std::vector<bool> present;       // ground truth has an on pixel of the class
+  std::vector<EceBin> bins;        // pooled bins of the present classes
+};
+
+// Expected calibration error: every (valid pixel, class) pair is one sample with confidence p
+// (for MapPrior, the mean of K samples) and label y in {0, 1}. Bins are equal-width on [0, 1]:
+// b = min(floor(p * bins), bins − 1). ECE = Σ_b n_b |acc_b − conf_b| / n with acc_b = mean y and
+// conf_b = mean p in bin b (the reliability-diagram form, on p itself, not max(p, 1 − p)).
+class EceAccumulator {
+ public:
+  explicit EceAccumulator(int classes = kNumClasses, int bins = 15);
+  void add(const float* prob, const std::uint8_t* gt, int height, int width,
+           const std::uint8_t* valid = nullptr);
+  void add_u8(const std::uint8_t* prob, const std::uint8_t* gt, int height, int width,
+              const std::uint8_t* valid = nullptr);  // prob = p * 255
+  EceResult result() const;
+
+ private:
+  int classes_, bins_;
+  std::vector<std::vector<EceBin>> hist_;  // [class][bin]
+};
+
+// ---------------------------------------------------------------------------------------------
+// Layout statistics
+
+// A binary mask (nonzero = on), row-major.
+struct BinaryMask {
+  int width = 0, height = 0;
+  std::vector<std::uint8_t> data;
+  BinaryMask() = default;
+  BinaryMask(int w, int h) : width(w), height(h), data(static_cast<std::size_t>(w) * h, 0) {}
+  std::uint8_t& at(int row, int col) { return data[static_cast<std::size_t>(row) * width + col]; }
+  std::uint8_t at(int row, int col) const {
+    return data[static_cast<std::size_t>(row) * width + col];
+  }
+  std::size_t count() const;
+};
+
+// Zhang-Suen thinning (1984): two sub-iterations until stable; pixels outside the image are 0.
+// Output is 0/1.
+BinaryMask zhang_suen_thin(const BinaryMask& mask);
+// Skeleton length in pixels along pixel centres: 1 per 4-adjacent pair, √2 per diagonal pair
+// whose two shared 4-neighbours are both off (so an L corner is not counted twice).
+double skeleton_length_px(const BinaryMask& skeleton);
+// Branch pixels: skeleton pixels whose 8 neighbours, read around the ring N, NE, E, ..., NW,
+// have >= 3 separate runs of on pixels (>= 3 skeleton neighbours not adjacent to each other in
+// the ring; the 2-px staircases Zhang-Suen leaves on diagonals have 2 runs and do not count).
+// Junctions = 8-connected clusters of branch pixels, each counted once.
+int count_junctions(const BinaryMask& skeleton);
+// Connected components of on pixels with 8-connectivity (cv::connectedComponents).
+int count_components(const BinaryMask& mask);
+
+// Tile or window borders: a value r in rows means the border between image rows r − 1 and r
+// (1 <= r < height); cols likewise.
+struct SeamLines {
+  std::vector<int> rows, cols;
+  bool empty() const { return rows.empty() && cols.empty(); }
+  // Borders every `period` px starting at `offset` (offset 0 means the first border is at period).
+  static SeamLines every(int period, int height, int width, int offset = 0);
+};
+
+struct LayoutStatsOptions {
+  int threshold = 128;  // a uint8 class value >= threshold is on (p >= 0.5 for p * 255 maps)
+  SeamLines seams;      // empty: no seam score
+};
+
+// Raw totals, so statistics of many windows pool by add(); the per-km figures are ratios of the
+// pooled totals. Lengths are of skeletons, in km; areas in km².
+struct LayoutStats {
+  std::uint64_t valid_pixels = 0;
+  double pixel_area_m2 = kMetersPerPixel * kMetersPerPixel;
+  std::array<std::uint64_t, kNumClasses> class_pixels{};
+  std::uint64_t drivable_components = 0;
+  double road_km = 0;          // drivable skeleton length
+  std::uint64_t junctions = 0;
+  double divider_km = 0;       // divider skeleton length
+  std::uint64_t crossings = 0; // ped_crossing connected components
+  // Seam: Σ and count of |Δp| (p = value / 255, every class) over 4-neighbour pixel pairs that
+  // straddle a seam line, and over all other pairs (inside tiles). Both pixels must be valid.
+  double seam_border_sum = 0, seam_interior_sum = 0;
+  std::uint64_t seam_border_pairs = 0, seam_interior_pairs = 0;
+  std::uint64_t rasters = 0;
+
+  double valid_km2() const { return valid_pixels * pixel_area_m2 * 1e-6; }
+  double area_fraction(int c) const;                       // on / valid pixels
+  std::optional<double> components_per_km2() const;        // drivable components / valid km²
+  std::optional<double> junctions_per_km() const;          // / road_km
+  std::optional<double> divider_per_road_km() const;       // divider_km / road_km
+  std::optional<double> crossings_per_km() const;          // / road_km
+  // Mean |Δp| across seams / mean |Δp| inside tiles: 1 means seams are invisible, > 1 shows
+  // them. nullopt without seam lines or when the interior mean is 0.
+  std::optional<double> seam_score() const;
+  void add(const LayoutStats& other);
+};
+
+// planes: kNumClasses x height x width uint8 (0/255 or p * 255); valid: height*width or null.
+LayoutStats layout_stats(const std::uint8_t* planes, int height, int width,
+                         const std::uint8_t* valid, double resolution_m,
+                         const LayoutStatsOptions& options = {});
+LayoutStats layout_stats(const LayoutRaster& raster, const LayoutStatsOptions& options = {});
+
+// ---------------------------------------------------------------------------------------------
+// JSON (class names as keys; absent classes and undefined ratios are null)
+nlohmann::json to_json(const IoUResult& r);
+nlohmann::json to_json(const RbfMmdResult& r);
+nlohmann::json to_json(const EceResult& r);
+nlohmann::json to_json(const LayoutStats& s);
+
+}  // namespace mapprior

@@ -1,0 +1,682 @@
+#include "mapprior/eval/metrics.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "mapprior/core/error.h"
+
+namespace mapprior {
+
+namespace {
+
+std::string class_key(int c, int classes) {
+  return classes == kNumClasses ? class_name(c) : "class_" + std::to_string(c);
+}
+
+nlohmann::json opt(const std::optional<double>& v) {
+  return v ? nlohmann::json(*v) : nlohmann::json(nullptr);
+}
+
+std::size_t plane_pixels(int height, int width) {
+  if (height <= 0 || width <= 0)
+    throw InputError("metrics: window size " + std::to_string(height) + "x" +
+                     std::to_string(width) + " is empty");
+  return static_cast<std::size_t>(height) * width;
+}
+
+// SplitMix64: a small, well-mixed, portable generator, so subsampling is identical everywhere.
+std::uint64_t splitmix64(std::uint64_t& state) {
+  std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+inline bool on(std::uint8_t v) { return v != 0; }
+inline bool on(float v) { return v >= 0.5f; }
+
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// IoU
+
+double ClassIoU::iou_at(int i) const {
+  return union_[i] ? static_cast<double>(intersection[i]) / static_cast<double>(union_[i]) : 0.0;
+}
+
+IoUAccumulator::IoUAccumulator(int classes) : classes_(classes), pos_(classes), neg_(classes) {
+  if (classes <= 0) throw InputError("IoU: need at least one class");
+  for (auto& h : pos_) h.fill(0);
+  for (auto& h : neg_) h.fill(0);
+}
+
+void IoUAccumulator::count(int c, int k, bool gt_on) { (gt_on ? pos_ : neg_)[c][k] += 1; }
+
+void IoUAccumulator::add(const float* pred, const std::uint8_t* gt, int height, int width,
+                         const std::uint8_t* valid) {
+  const std::size_t n = plane_pixels(height, width);
+  std::array<double, kNumIoUThresholds> t;
+  for (int i = 0; i < kNumIoUThresholds; ++i) t[i] = iou_threshold(i);
+  for (int c = 0; c < classes_; ++c) {
+    const float* p = pred + c * n;
+    const std::uint8_t* g = gt + c * n;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (valid && !valid[i]) continue;
+      int k = 0;
+      while (k < kNumIoUThresholds && static_cast<double>(p[i]) >= t[k]) ++k;
+      count(c, k, g[i] != 0);
+    }
+  }
+}
+
+void IoUAccumulator::add_u8(const std::uint8_t* pred, const std::uint8_t* gt, int height,
+                            int width, const std::uint8_t* valid) {
+  const std::size_t n = plane_pixels(height, width);
+  std::array<int, 256> levels;  // thresholds reached by the value v = p * 255
+  for (int v = 0; v < 256; ++v) {
+    int k = 0;
+    while (k < kNumIoUThresholds && v >= iou_threshold(k) * 255.0) ++k;
+    levels[v] = k;
+  }
+  for (int c = 0; c < classes_; ++c) {
+    const std::uint8_t* p = pred + c * n;
+    const std::uint8_t* g = gt + c * n;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (valid && !valid[i]) continue;
+      count(c, levels[p[i]], g[i] != 0);
+    }
+  }
+}
+
+void IoUAccumulator::add(const LayoutRaster& pred, const LayoutRaster& gt) {
+  if (pred.width() != gt.width() || pred.height() != gt.height())
+    throw InputError("IoU: prediction is " + std::to_string(pred.width()) + "x" +
+                     std::to_string(pred.height()) + " px but ground truth is " +
+                     std::to_string(gt.width()) + "x" + std::to_string(gt.height()));
+  if (classes_ != kNumClasses) throw InputError("IoU: a LayoutRaster has 6 classes");
+  const std::size_t n = gt.plane_size();
+  std::vector<std::uint8_t> valid(n, 1), g(gt.data().size());
+  for (std::size_t i = 0; i < n; ++i) {
+    if (!pred.valid().empty()) valid[i] &= pred.valid()[i] != 0;
+    if (!gt.valid().empty()) valid[i] &= gt.valid()[i] != 0;
+  }
+  for (std::size_t i = 0; i < g.size(); ++i) g[i] = gt.data()[i] >= 128;
+  add_u8(pred.data().data(), g.data(), gt.height(), gt.width(), valid.data());
+}
+
+void IoUAccumulator::merge(const IoUAccumulator& other) {
+  if (other.classes_ != classes_) throw InputError("IoU: cannot merge different class counts");
+  for (int c = 0; c < classes_; ++c)
+    for (int k = 0; k <= kNumIoUThresholds; ++k) {
+      pos_[c][k] += other.pos_[c][k];
+      neg_[c][k] += other.neg_[c][k];
+    }
+}
+
+IoUResult IoUAccumulator::result() const {
+  IoUResult r;
+  double sum = 0, sum_best = 0;
+  int present = 0;
+  for (int c = 0; c < classes_; ++c) {
+    ClassIoU ci;
+    for (int k = 0; k <= kNumIoUThresholds; ++k) ci.gt_pixels += pos_[c][k];
+    ci.present = ci.gt_pixels > 0;
+    for (int i = 0; i < kNumIoUThresholds; ++i) {
+      std::uint64_t inter = 0, fp = 0;
+      for (int k = i + 1; k <= kNumIoUThresholds; ++k) {
+        inter += pos_[c][k];
+        fp += neg_[c][k];
+      }
+      ci.intersection[i] = inter;
+      ci.union_[i] = ci.gt_pixels + fp;
+    }
+    ci.iou = ci.iou_at(kIoUThreshold050);
+    ci.best_iou = -1;
+    for (int i = 0; i < kNumIoUThresholds; ++i)
+      if (ci.iou_at(i) > ci.best_iou) {
+        ci.best_iou = ci.iou_at(i);
+        ci.best_threshold = iou_threshold(i);
+      }
+    if (ci.present) {
+      sum += ci.iou;
+      sum_best += ci.best_iou;
+      ++present;
+    }
+    r.classes.push_back(ci);
+  }
+  if (present) {
+    r.miou = sum / present;
+    r.miou_best = sum_best / present;
+  }
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------------
+// MMD
+
+LinearMmd::LinearMmd(std::size_t dims) : dims_(dims), sum_x_(dims, 0), sum_y_(dims, 0) {
+  if (dims == 0) throw InputError("linear MMD: windows have no values");
+}
+
+namespace {
+template <typename T>
+void accumulate_on(std::vector<std::uint32_t>& sum, const T* w) {
+  for (std::size_t i = 0; i < sum.size(); ++i) sum[i] += on(w[i]);
+}
+}  // namespace
+
+void LinearMmd::add_real(const std::uint8_t* w) { accumulate_on(sum_x_, w), ++n_x_; }
+void LinearMmd::add_real(const float* w) { accumulate_on(sum_x_, w), ++n_x_; }
+void LinearMmd::add_generated(const std::uint8_t* w) { accumulate_on(sum_y_, w), ++n_y_; }
+void LinearMmd::add_generated(const float* w) { accumulate_on(sum_y_, w), ++n_y_; }
+
+double LinearMmd::value() const {
+  if (!n_x_ || !n_y_)
+    throw InputError("linear MMD: need at least one real and one generated window (have " +
+                     std::to_string(n_x_) + " and " + std::to_string(n_y_) + ")");
+  double s = 0;
+  for (std::size_t i = 0; i < dims_; ++i) {
+    double d = sum_x_[i] / static_cast<double>(n_x_) - sum_y_[i] / static_cast<double>(n_y_);
+    s += d * d;
+  }
+  return s;
+}
+
+void RbfMmdOptions::check() const {
+  if (pool < 1) throw InputError("RBF MMD: pool must be >= 1, got " + std::to_string(pool));
+  if (max_windows < 0 || max_windows == 1)
+    throw InputError("RBF MMD: max_windows must be 0 (all) or >= 2, got " +
+                     std::to_string(max_windows));
+  if (sigma2 < 0) throw InputError("RBF MMD: sigma2 must be >= 0 (0 = median heuristic)");
+}
+
+RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double sigma2) {
+  const Eigen::Index n = x.cols(), m = y.cols(), N = n + m;
+  if (n < 2 || m < 2)
+    throw InputError("RBF MMD: need at least 2 windows in each set (have " + std::to_string(n) +
+                     " and " + std::to_string(m) + ")");
+  if (x.rows() != y.rows()) throw InputError("RBF MMD: the two sets have different sizes");
+  Eigen::MatrixXf z(x.rows(), N);
+  z << x, y;
+  // Squared distances from the Gram matrix (lower triangle only): ‖a‖² + ‖b‖² − 2 a·b.
+  Eigen::MatrixXf g = Eigen::MatrixXf::Zero(N, N);
+  g.selfadjointView<Eigen::Lower>().rankUpdate(z.transpose());
+  Eigen::VectorXd sq(N);
+  for (Eigen::Index i = 0; i < N; ++i) sq[i] = g(i, i);
+  auto d2 = [&](Eigen::Index i, Eigen::Index j) {  // i > j
+    return std::max(0.0, sq[i] + sq[j] - 2.0 * static_cast<double>(g(i, j)));
+  };
+  RbfMmdResult r;
+  r.n_real = static_cast<std::size_t>(n);
+  r.n_generated = static_cast<std::size_t>(m);
+  {
+    std::vector<double> all;
+    all.reserve(static_cast<std::size_t>(N) * (N - 1) / 2);
+    for (Eigen::Index j = 0; j < N; ++j)
+      for (Eigen::Index i = j + 1; i < N; ++i) all.push_back(d2(i, j));
+    const std::size_t mid = all.size() / 2;
+    std::nth_element(all.begin(), all.begin() + mid, all.end());
+    double median = all[mid];
+    if (all.size() % 2 == 0) median = 0.5 * (median + *std::max_element(all.begin(), all.begin() + mid));
+    r.median_sq_dist = median;
+    if (sigma2 <= 0) {
+      sigma2 = median;
+      if (sigma2 <= 0) {
+        double s = 0;
+        std::size_t k = 0;
+        for (double v : all)
+          if (v > 0) s += v, ++k;
+        sigma2 = k ? s / k : 1.0;
+      }
+    }
+  }
+  r.sigma2 = sigma2;
+  const double inv = 1.0 / (2.0 * sigma2);
+  double kxx = 0, kyy = 0, kxy = 0;
+  for (Eigen::Index j = 0; j < N; ++j)
+    for (Eigen::Index i = j + 1; i < N; ++i) {
+      const double k = std::exp(-d2(i, j) * inv);
+      if (i < n) kxx += k;          // both real (j < i < n)
+      else if (j >= n) kyy += k;    // both generated
+      else kxy += k;                // i generated, j real
+    }
+  // Off-diagonal sums cover i < j once: Σ_{i≠j} = 2 × that.
+  r.mmd2 = 2 * kxx / (double(n) * (n - 1)) + 2 * kyy / (double(m) * (m - 1)) -
+           2 * kxy / (double(n) * m);
+  return r;
+}
+
+RbfMmd::RbfMmd(int classes, int height, int width, RbfMmdOptions options)
+    : classes_(classes), height_(height), width_(width), options_(options) {
+  options_.check();
+  if (classes <= 0 || height <= 0 || width <= 0) throw InputError("RBF MMD: empty window size");
+  if (height % options_.pool || width % options_.pool)
+    throw InputError("RBF MMD: window " + std::to_string(height) + "x" + std::to_string(width) +
+                     " does not divide by the pooling factor " + std::to_string(options_.pool));
+  dims_ = static_cast<std::size_t>(classes) * (height / options_.pool) * (width / options_.pool);
+  rng_state_ = options_.seed;
+}
+
+template <typename T>
+void RbfMmd::add(Set& set, const T* w) {
+  ++set.seen;
+  std::size_t slot = set.kept.size();
+  const std::size_t cap = static_cast<std::size_t>(options_.max_windows);
+  if (cap && set.kept.size() >= cap) {  // reservoir sampling (Algorithm R)
+    const std::uint64_t j = splitmix64(rng_state_) % set.seen;
+    if (j >= cap) return;
+    slot = static_cast<std::size_t>(j);
+  }
+  const int p = options_.pool, ph = height_ / p, pw = width_ / p;
+  std::vector<float> v(dims_, 0.0f);
+  const float scale = 1.0f / static_cast<float>(p * p);
+  for (int c = 0; c < classes_; ++c)
+    for (int r = 0; r < height_; ++r) {
+      const T* row = w + (static_cast<std::size_t>(c) * height_ + r) * width_;
+      float* out = v.data() + (static_cast<std::size_t>(c) * ph + r / p) * pw;
+      for (int x = 0; x < width_; ++x) out[x / p] += on(row[x]) ? scale : 0.0f;
+    }
+  if (slot == set.kept.size())
+    set.kept.push_back(std::move(v));
+  else
+    set.kept[slot] = std::move(v);
+}
+
+void RbfMmd::add_real(const std::uint8_t* w) { add(real_, w); }
+void RbfMmd::add_real(const float* w) { add(real_, w); }
+void RbfMmd::add_generated(const std::uint8_t* w) { add(generated_, w); }
+void RbfMmd::add_generated(const float* w) { add(generated_, w); }
+
+RbfMmdResult RbfMmd::result() const {
+  auto to_matrix = [&](const Set& s) {
+    Eigen::MatrixXf m(static_cast<Eigen::Index>(dims_), static_cast<Eigen::Index>(s.kept.size()));
+    for (std::size_t j = 0; j < s.kept.size(); ++j)
+      m.col(static_cast<Eigen::Index>(j)) =
+          Eigen::Map<const Eigen::VectorXf>(s.kept[j].data(), static_cast<Eigen::Index>(dims_));
+    return m;
+  };
+  return rbf_mmd(to_matrix(real_), to_matrix(generated_), options_.sigma2);
+}
+
+// ---------------------------------------------------------------------------------------------
+// ECE
+
+EceAccumulator::EceAccumulator(int classes, int bins)
+    : classes_(classes), bins_(bins), hist_(classes, std::vector<EceBin>(bins)) {
+  if (classes <= 0 || bins <= 0) throw InputError("ECE: need at least one class and one bin");
+}
+
+void EceAccumulator::add(const float* prob, const std::uint8_t* gt, int height, int width,
+                         const std::uint8_t* valid) {
+  const std::size_t n = plane_pixels(height, width);
+  for (int c = 0; c < classes_; ++c)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (valid && !valid[i]) continue;
+      const float p = prob[c * n + i];
+      if (!(p >= 0.0f && p <= 1.0f))
+        throw InputError("ECE: probability " + std::to_string(p) + " of class " +
+                         class_key(c, classes_) + " is outside [0, 1]");
+      EceBin& b = hist_[c][std::min(static_cast<int>(p * bins_), bins_ - 1)];
+      ++b.n;
+      b.sum_p += p;
+      b.on += gt[c * n + i] != 0;
+    }
+}
+
+void EceAccumulator::add_u8(const std::uint8_t* prob, const std::uint8_t* gt, int height,
+                            int width, const std::uint8_t* valid) {
+  const std::size_t n = plane_pixels(height, width);
+  for (int c = 0; c < classes_; ++c)
+    for (std::size_t i = 0; i < n; ++i) {
+      if (valid && !valid[i]) continue;
+      const double p = prob[c * n + i] / 255.0;
+      EceBin& b = hist_[c][std::min(static_cast<int>(p * bins_), bins_ - 1)];
+      ++b.n;
+      b.sum_p += p;
+      b.on += gt[c * n + i] != 0;
+    }
+}
+
+EceResult EceAccumulator::result() const {
+  auto ece_of = [](const std::vector<EceBin>& bins) -> std::optional<double> {
+    std::uint64_t n = 0;
+    double s = 0;
+    for (const EceBin& b : bins) {
+      if (!b.n) continue;
+      n += b.n;
+      s += std::abs(static_cast<double>(b.on) - b.sum_p);  // n_b |acc_b − conf_b|
+    }
+    if (!n) return std::nullopt;
+    return s / static_cast<double>(n);
+  };
+  EceResult r;
+  r.bins.assign(bins_, EceBin{});
+  std::vector<EceBin> all(bins_);
+  for (int c = 0; c < classes_; ++c) {
+    bool present = false;
+    for (const EceBin& b : hist_[c]) present |= b.on > 0;
+    r.present.push_back(present);
+    r.class_ece.push_back(ece_of(hist_[c]));
+    for (int b = 0; b < bins_; ++b) {
+      auto add = [&](EceBin& to) {
+        to.n += hist_[c][b].n;
+        to.sum_p += hist_[c][b].sum_p;
+        to.on += hist_[c][b].on;
+      };
+      add(all[b]);
+      if (present) add(r.bins[b]);
+    }
+  }
+  r.ece = ece_of(r.bins);
+  r.ece_all = ece_of(all);
+  return r;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Layout statistics
+
+std::size_t BinaryMask::count() const {
+  return static_cast<std::size_t>(std::count_if(data.begin(), data.end(), [](auto v) {
+    return v != 0;
+  }));
+}
+
+namespace {
+
+// The 8 neighbours in Zhang-Suen order P2..P9: N, NE, E, SE, S, SW, W, NW.
+constexpr int kDr[8] = {-1, -1, 0, 1, 1, 1, 0, -1};
+constexpr int kDc[8] = {0, 1, 1, 1, 0, -1, -1, -1};
+
+inline void neighbours(const BinaryMask& m, int r, int c, int nb[8]) {
+  for (int k = 0; k < 8; ++k) {
+    const int rr = r + kDr[k], cc = c + kDc[k];
+    nb[k] = rr >= 0 && rr < m.height && cc >= 0 && cc < m.width && m.at(rr, cc) ? 1 : 0;
+  }
+}
+
+// A(P): 0 -> 1 transitions around the ring N, NE, ..., NW, N.
+inline int transitions(const int nb[8]) {
+  int a = 0;
+  for (int k = 0; k < 8; ++k) a += !nb[k] && nb[(k + 1) % 8];
+  return a;
+}
+
+cv::Mat to_mat(const BinaryMask& m) {
+  cv::Mat out(m.height, m.width, CV_8U);
+  for (int r = 0; r < m.height; ++r)
+    for (int c = 0; c < m.width; ++c) out.at<std::uint8_t>(r, c) = m.at(r, c) ? 1 : 0;
+  return out;
+}
+
+}  // namespace
+
+BinaryMask zhang_suen_thin(const BinaryMask& mask) {
+  BinaryMask m(mask.width, mask.height);
+  for (std::size_t i = 0; i < m.data.size(); ++i) m.data[i] = mask.data[i] ? 1 : 0;
+  std::vector<std::size_t> del;
+  int nb[8];
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (int step = 0; step < 2; ++step) {
+      del.clear();
+      for (int r = 0; r < m.height; ++r)
+        for (int c = 0; c < m.width; ++c) {
+          if (!m.at(r, c)) continue;
+          neighbours(m, r, c, nb);
+          const int b = std::accumulate(nb, nb + 8, 0);
+          if (b < 2 || b > 6 || transitions(nb) != 1) continue;
+          // nb indices: 0 N(P2), 2 E(P4), 4 S(P6), 6 W(P8).
+          const bool ok = step == 0 ? !(nb[0] && nb[2] && nb[4]) && !(nb[2] && nb[4] && nb[6])
+                                    : !(nb[0] && nb[2] && nb[6]) && !(nb[0] && nb[4] && nb[6]);
+          if (ok) del.push_back(static_cast<std::size_t>(r) * m.width + c);
+        }
+      for (std::size_t i : del) m.data[i] = 0;
+      changed |= !del.empty();
+    }
+  }
+  // Zhang-Suen leaves 2-px staircases on diagonals. Remove a pixel that sits in the corner of two
+  // on 4-neighbours at a right angle while the three pixels opposite that corner are off: its
+  // neighbours stay 8-connected without it, so topology and end points are kept. In place, so
+  // each removal sees the previous ones.
+  for (int r = 0; r < m.height; ++r)
+    for (int c = 0; c < m.width; ++c) {
+      if (!m.at(r, c)) continue;
+      neighbours(m, r, c, nb);
+      // Corner (a, b) with a, b orthogonal ring indices; opposite = the three ring cells
+      // centred on the direction opposite their diagonal.
+      for (int a = 0; a < 8; a += 2) {
+        const int b = (a + 2) % 8, o = (a + 5) % 8;  // e.g. N, E -> opposite SW (S, SW, W)
+        if (nb[a] && nb[b] && !nb[(o + 7) % 8] && !nb[o] && !nb[(o + 1) % 8]) {
+          m.at(r, c) = 0;
+          break;
+        }
+      }
+    }
+  return m;
+}
+
+double skeleton_length_px(const BinaryMask& s) {
+  auto at = [&](int r, int c) {
+    return r >= 0 && r < s.height && c >= 0 && c < s.width && s.at(r, c) != 0;
+  };
+  double len = 0;
+  const double diag = std::sqrt(2.0);
+  for (int r = 0; r < s.height; ++r)
+    for (int c = 0; c < s.width; ++c) {
+      if (!s.at(r, c)) continue;
+      if (at(r, c + 1)) len += 1;
+      if (at(r + 1, c)) len += 1;
+      if (at(r + 1, c + 1) && !at(r, c + 1) && !at(r + 1, c)) len += diag;
+      if (at(r + 1, c - 1) && !at(r, c - 1) && !at(r + 1, c)) len += diag;
+    }
+  return len;
+}
+
+int count_components(const BinaryMask& mask) {
+  if (mask.data.empty()) return 0;
+  cv::Mat labels;
+  return cv::connectedComponents(to_mat(mask), labels, 8, CV_32S) - 1;
+}
+
+int count_junctions(const BinaryMask& s) {
+  BinaryMask branch(s.width, s.height);
+  int nb[8];
+  for (int r = 0; r < s.height; ++r)
+    for (int c = 0; c < s.width; ++c) {
+      if (!s.at(r, c)) continue;
+      neighbours(s, r, c, nb);
+      if (transitions(nb) >= 3) branch.at(r, c) = 1;
+    }
+  return count_components(branch);
+}
+
+SeamLines SeamLines::every(int period, int height, int width, int offset) {
+  if (period <= 0) throw InputError("seam lines: period must be > 0 px");
+  SeamLines s;
+  const int first = ((offset % period) + period) % period;
+  for (int r = first ? first : period; r < height; r += period) s.rows.push_back(r);
+  for (int c = first ? first : period; c < width; c += period) s.cols.push_back(c);
+  return s;
+}
+
+double LayoutStats::area_fraction(int c) const {
+  return valid_pixels ? static_cast<double>(class_pixels[c]) / valid_pixels : 0.0;
+}
+std::optional<double> LayoutStats::components_per_km2() const {
+  if (!valid_pixels) return std::nullopt;
+  return drivable_components / valid_km2();
+}
+std::optional<double> LayoutStats::junctions_per_km() const {
+  if (road_km <= 0) return std::nullopt;
+  return junctions / road_km;
+}
+std::optional<double> LayoutStats::divider_per_road_km() const {
+  if (road_km <= 0) return std::nullopt;
+  return divider_km / road_km;
+}
+std::optional<double> LayoutStats::crossings_per_km() const {
+  if (road_km <= 0) return std::nullopt;
+  return crossings / road_km;
+}
+std::optional<double> LayoutStats::seam_score() const {
+  if (!seam_border_pairs || !seam_interior_pairs || seam_interior_sum <= 0) return std::nullopt;
+  return (seam_border_sum / seam_border_pairs) / (seam_interior_sum / seam_interior_pairs);
+}
+
+void LayoutStats::add(const LayoutStats& o) {
+  if (rasters && o.rasters && std::abs(o.pixel_area_m2 - pixel_area_m2) > 1e-12)
+    throw InputError("layout statistics: cannot pool rasters of different resolutions");
+  if (!rasters) pixel_area_m2 = o.pixel_area_m2;
+  valid_pixels += o.valid_pixels;
+  for (int c = 0; c < kNumClasses; ++c) class_pixels[c] += o.class_pixels[c];
+  drivable_components += o.drivable_components;
+  road_km += o.road_km;
+  junctions += o.junctions;
+  divider_km += o.divider_km;
+  crossings += o.crossings;
+  seam_border_sum += o.seam_border_sum;
+  seam_interior_sum += o.seam_interior_sum;
+  seam_border_pairs += o.seam_border_pairs;
+  seam_interior_pairs += o.seam_interior_pairs;
+  rasters += o.rasters;
+}
+
+LayoutStats layout_stats(const std::uint8_t* planes, int height, int width,
+                         const std::uint8_t* valid, double resolution_m,
+                         const LayoutStatsOptions& options) {
+  const std::size_t n = plane_pixels(height, width);
+  if (!(resolution_m > 0)) throw InputError("layout statistics: resolution must be > 0 m");
+  LayoutStats s;
+  s.rasters = 1;
+  s.pixel_area_m2 = resolution_m * resolution_m;
+  auto ok = [&](std::size_t i) { return !valid || valid[i]; };
+  auto mask_of = [&](int c) {
+    BinaryMask m(width, height);
+    const std::uint8_t* p = planes + c * n;
+    for (std::size_t i = 0; i < n; ++i) m.data[i] = ok(i) && p[i] >= options.threshold;
+    return m;
+  };
+  for (std::size_t i = 0; i < n; ++i) s.valid_pixels += ok(i);
+  for (int c = 0; c < kNumClasses; ++c) {
+    const std::uint8_t* p = planes + c * n;
+    for (std::size_t i = 0; i < n; ++i) s.class_pixels[c] += ok(i) && p[i] >= options.threshold;
+  }
+  const double km_per_px = resolution_m * 1e-3;
+  {
+    BinaryMask drivable = mask_of(static_cast<int>(LayoutClass::kDrivable));
+    s.drivable_components = static_cast<std::uint64_t>(count_components(drivable));
+    BinaryMask skel = zhang_suen_thin(drivable);
+    s.road_km = skeleton_length_px(skel) * km_per_px;
+    s.junctions = static_cast<std::uint64_t>(count_junctions(skel));
+  }
+  s.divider_km =
+      skeleton_length_px(zhang_suen_thin(mask_of(static_cast<int>(LayoutClass::kDivider)))) *
+      km_per_px;
+  s.crossings =
+      static_cast<std::uint64_t>(count_components(mask_of(static_cast<int>(LayoutClass::kPedCrossing))));
+
+  if (!options.seams.empty()) {
+    std::vector<char> border_row(height, 0), border_col(width, 0);
+    for (int r : options.seams.rows)
+      if (r >= 1 && r < height) border_row[r] = 1;
+    for (int c : options.seams.cols)
+      if (c >= 1 && c < width) border_col[c] = 1;
+    for (int cl = 0; cl < kNumClasses; ++cl) {
+      const std::uint8_t* p = planes + cl * n;
+      for (int r = 0; r < height; ++r)
+        for (int c = 0; c < width; ++c) {
+          const std::size_t i = static_cast<std::size_t>(r) * width + c;
+          if (!ok(i)) continue;
+          if (c > 0 && ok(i - 1)) {  // horizontal pair (r, c-1)-(r, c)
+            const double d = std::abs(int(p[i]) - int(p[i - 1])) / 255.0;
+            if (border_col[c]) s.seam_border_sum += d, ++s.seam_border_pairs;
+            else s.seam_interior_sum += d, ++s.seam_interior_pairs;
+          }
+          if (r > 0 && ok(i - width)) {  // vertical pair (r-1, c)-(r, c)
+            const double d = std::abs(int(p[i]) - int(p[i - width])) / 255.0;
+            if (border_row[r]) s.seam_border_sum += d, ++s.seam_border_pairs;
+            else s.seam_interior_sum += d, ++s.seam_interior_pairs;
+          }
+        }
+    }
+  }
+  return s;
+}
+
+LayoutStats layout_stats(const LayoutRaster& raster, const LayoutStatsOptions& options) {
+  return layout_stats(raster.data().data(), raster.height(), raster.width(),
+                      raster.valid().empty() ? nullptr : raster.valid().data(),
+                      raster.geo.resolution, options);
+}
+
+// ---------------------------------------------------------------------------------------------
+// JSON
+
+nlohmann::json to_json(const IoUResult& r) {
+  nlohmann::json j, cls = nlohmann::json::object();
+  const int n = static_cast<int>(r.classes.size());
+  for (int c = 0; c < n; ++c) {
+    const ClassIoU& ci = r.classes[c];
+    nlohmann::json e;
+    e["present"] = ci.present;
+    e["gt_pixels"] = ci.gt_pixels;
+    e["iou"] = ci.present ? nlohmann::json(ci.iou) : nlohmann::json(nullptr);
+    e["best_iou"] = ci.present ? nlohmann::json(ci.best_iou) : nlohmann::json(nullptr);
+    e["best_threshold"] =
+        ci.present ? nlohmann::json(ci.best_threshold) : nlohmann::json(nullptr);
+    cls[class_key(c, n)] = e;
+  }
+  j["classes"] = cls;
+  j["miou"] = opt(r.miou);
+  j["miou_best_threshold"] = opt(r.miou_best);
+  j["threshold"] = 0.5;
+  return j;
+}
+
+nlohmann::json to_json(const RbfMmdResult& r) {
+  return {{"mmd2", r.mmd2},
+          {"estimator", "unbiased U-statistic"},
+          {"kernel", "exp(-d^2 / (2 sigma2))"},
+          {"sigma2", r.sigma2},
+          {"median_sq_dist", r.median_sq_dist},
+          {"n_real", r.n_real},
+          {"n_generated", r.n_generated}};
+}
+
+nlohmann::json to_json(const EceResult& r) {
+  nlohmann::json j, cls = nlohmann::json::object();
+  const int n = static_cast<int>(r.class_ece.size());
+  for (int c = 0; c < n; ++c)
+    cls[class_key(c, n)] = r.present[c] ? opt(r.class_ece[c]) : nlohmann::json(nullptr);
+  j["ece"] = opt(r.ece);
+  j["ece_all_classes"] = opt(r.ece_all);
+  j["classes"] = cls;
+  j["bins"] = r.bins.size();
+  return j;
+}
+
+nlohmann::json to_json(const LayoutStats& s) {
+  nlohmann::json j, area = nlohmann::json::object();
+  for (int c = 0; c < kNumClasses; ++c) area[class_name(c)] = s.area_fraction(c);
+  j["rasters"] = s.rasters;
+  j["valid_km2"] = s.valid_km2();
+  j["area_fraction"] = area;
+  j["drivable_components"] = s.drivable_components;
+  j["drivable_components_per_km2"] = opt(s.components_per_km2());
+  j["road_km"] = s.road_km;
+  j["junctions"] = s.junctions;
+  j["junctions_per_km"] = opt(s.junctions_per_km());
+  j["divider_km"] = s.divider_km;
+  j["divider_km_per_road_km"] = opt(s.divider_per_road_km());
+  j["crossings"] = s.crossings;
+  j["crossings_per_km"] = opt(s.crossings_per_km());
+  j["seam_score"] = opt(s.seam_score());
+  return j;
+}
+
+}  // namespace mapprior
