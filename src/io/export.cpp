@@ -1,0 +1,264 @@
+#include "mapprior/io/export.h"
+
+#include <algorithm>
+#include <chrono>
+#include <random>
+#include <set>
+#include <sstream>
+
+#include "mapprior/core/atomic_file.h"
+#include "mapprior/core/error.h"
+#include "mapprior/core/log.h"
+#include "mapprior/io/png.h"
+#include "mapprior/io/route_io.h"
+
+#if __has_include("mapprior/io/vector.h")
+#include "mapprior/io/vector.h"
+#define MAPPRIOR_HAVE_VECTOR 1
+#else
+#define MAPPRIOR_HAVE_VECTOR 0
+#endif
+
+namespace mapprior {
+
+namespace {
+
+std::string canonical_format(const std::string& f) {
+  std::string s = f;
+  for (auto& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  if (s == "tif" || s == "tiff" || s == "gtiff") return "geotiff";
+  if (s == "glb") return "gltf";
+  if (s == "strips") return "png";
+  return s;
+}
+
+std::string format_list() {
+  std::string s;
+  for (const auto& f : export_formats()) s += (s.empty() ? "" : ", ") + f;
+  return s;
+}
+
+std::uintmax_t tree_bytes(const fs::path& p) {
+  std::error_code ec;
+  if (fs::is_regular_file(p, ec)) return fs::file_size(p, ec);
+  std::uintmax_t n = 0;
+  if (fs::is_directory(p, ec))
+    for (const auto& e : fs::recursive_directory_iterator(p, ec))
+      if (e.is_regular_file(ec)) n += e.file_size(ec);
+  return n;
+}
+
+std::string random_tag() {
+  std::random_device rd;
+  std::ostringstream s;
+  s << std::hex << rd() << rd();
+  return s.str();
+}
+
+bool map_has_content(const LayoutRaster& map) {
+  for (std::size_t i = 0; i < map.plane_size(); ++i) {
+    if (!map.valid().empty() && !map.valid()[i]) continue;
+    for (int c = 0; c < kNumClasses; ++c)
+      if (map.plane(c)[i] >= 128) return true;
+  }
+  return false;
+}
+
+void check_route_on_map(const LayoutRaster& map, const Route& route, const std::string& name,
+                        double min_inside) {
+  const double f = route_fraction_inside(route, map);
+  if (f < min_inside) {
+    Box2 b = route.bounds();
+    const Vec2 nw = map.geo.pixel_to_world(0, 0);
+    const Vec2 se = map.geo.pixel_to_world(map.width(), map.height());
+    std::ostringstream m;
+    m.precision(1);
+    m << std::fixed << name << ": " << (f == 0 ? "the route lies outside the map" : "only ")
+      << (f == 0 ? "" : std::to_string(static_cast<int>(f * 100)) + "% of the route lies on the map")
+      << " (route x " << b.min.x() << ".." << b.max.x() << ", y " << b.min.y() << ".."
+      << b.max.y() << " m; map x " << nw.x() << ".." << se.x() << ", y " << se.y() << ".."
+      << nw.y() << " m in the map's local frame); check that the route is in the map's CRS or "
+      << "in lon/lat";
+    throw InputError(m.str());
+  }
+}
+
+}  // namespace
+
+const std::vector<std::string>& export_formats() {
+  static const std::vector<std::string> f = {"geotiff", "png", "gif", "gltf", "gpkg", "geojson"};
+  return f;
+}
+
+void ExportOptions::check() const {
+  if (formats.empty())
+    throw InputError("--formats is empty; give one or more of " + format_list());
+  for (const auto& raw : formats) {
+    const std::string f = canonical_format(raw);
+    if (std::find(export_formats().begin(), export_formats().end(), f) == export_formats().end())
+      throw InputError("unknown export format '" + raw + "'; use " + format_list());
+    if ((f == "gpkg" || f == "geojson") && !MAPPRIOR_HAVE_VECTOR)
+      throw InputError("export format '" + raw +
+                       "' is not built into this mapprior (the vector writer is missing); "
+                       "use geotiff, png, gif or gltf");
+  }
+  if (stem.empty() || stem.find('/') != std::string::npos)
+    throw InputError("export file stem '" + stem + "' must be a plain file name");
+  if (overview_max_side < 16) throw InputError("overview size must be at least 16 px");
+  geotiff.check();
+  strips.check();
+  gif.check();
+  gltf.check();
+}
+
+nlohmann::json ExportReport::to_json() const {
+  nlohmann::json j;
+  j["files"] = nlohmann::json::array();
+  for (const auto& f : files)
+    j["files"].push_back({{"format", f.format}, {"path", f.path.string()}, {"bytes", f.bytes}});
+  j["timings"] = nlohmann::json::array();
+  for (const auto& t : timings)
+    j["timings"].push_back(
+        {{"format", t.format}, {"seconds", t.seconds}, {"bytes", t.bytes}, {"files", t.files}});
+  j["gltf_triangles"] = gltf_triangles;
+  j["gif_frames"] = gif_frames;
+  j["route_length_m"] = route_length_m;
+  return j;
+}
+
+ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::path& out_dir,
+                        const ExportOptions& options) {
+  options.check();
+  if (map.empty())
+    throw InputError("the map is empty (" + std::to_string(map.width()) + " x " +
+                     std::to_string(map.height()) + " px); nothing to export");
+  if (!map_has_content(map))
+    throw InputError("the map is empty: no mapped pixel has any class set (" +
+                     std::to_string(map.width()) + " x " + std::to_string(map.height()) +
+                     " px); nothing to export - render or generate a map first");
+  std::set<std::string> want;
+  for (const auto& f : options.formats) want.insert(canonical_format(f));
+  if (want.count("gif") && !route)
+    throw InputError("--formats gif needs a route: give --route ROUTE.geojson");
+  if (route) check_route_on_map(map, *route, "route", options.min_route_inside);
+
+  const bool existed = fs::exists(out_dir);
+  ensure_writable_dir(out_dir);
+  const fs::path staging = out_dir / (".mapprior-export-" + random_tag());
+  ExportReport rep;
+  try {
+    fs::create_directory(staging);
+    std::vector<std::pair<std::string, fs::path>> made;  // format, path relative to staging
+    for (const auto& f : export_formats()) {
+      if (!want.count(f)) continue;
+      const auto t0 = std::chrono::steady_clock::now();
+      std::vector<fs::path> rel;
+      if (f == "geotiff") {
+        write_geotiff(map, staging / (options.stem + ".tif"), options.geotiff);
+        if (options.geotiff.separate) {
+          for (const auto& p : separate_geotiff_paths(staging / (options.stem + ".tif")))
+            rel.push_back(p.filename());
+        } else {
+          rel.push_back(options.stem + ".tif");
+        }
+      } else if (f == "png") {
+        write_overview_png(map, staging / "overview.png", options.overview_max_side);
+        rel.push_back("overview.png");
+        if (route) {
+          write_route_strips(map, *route, staging / "strips", options.strips);
+          rel.push_back("strips");
+        } else {
+          write_tiles(map, staging / "tiles", options.strips);
+          rel.push_back("tiles");
+        }
+      } else if (f == "gif") {
+        GifStats s = write_flythrough_gif(map, *route, staging / "flythrough.gif", options.gif);
+        rep.gif_frames = s.frames;
+        rel.push_back("flythrough.gif");
+      } else if (f == "gltf") {
+        GltfStats s = write_glb(map, staging / (options.stem + ".glb"), options.gltf);
+        rep.gltf_triangles = s.triangles;
+        rel.push_back(options.stem + ".glb");
+      } else if (f == "gpkg" || f == "geojson") {
+#if MAPPRIOR_HAVE_VECTOR
+        const fs::path p = staging / (options.stem + "." + f);
+        VectorOptions vo;
+        write_vector(map, p, vo);
+        rel.push_back(p.filename());
+#endif
+      }
+      ExportTiming t;
+      t.format = f;
+      t.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      for (const auto& r : rel) {
+        t.bytes += tree_bytes(staging / r);
+        ++t.files;
+        made.emplace_back(f, r);
+      }
+      rep.timings.push_back(t);
+      log::info() << "export " << f << ": " << t.files << " output(s), " << t.bytes / 1024
+                  << " KiB in " << t.seconds << " s";
+    }
+    if (route) {
+      write_route_geojson(*route, map.geo, staging / "route.geojson");
+      made.emplace_back("route", "route.geojson");
+      rep.route_length_m = route->length();
+    }
+
+    // Move everything in; an old output of the same name is kept aside until all moves worked.
+    std::vector<std::pair<fs::path, fs::path>> moved, backups;  // (target, from/backup)
+    try {
+      for (const auto& [fmt, r] : made) {
+        const fs::path target = out_dir / r;
+        if (fs::exists(target)) {
+          const fs::path bak = staging / (".old-" + r.filename().string());
+          fs::rename(target, bak);
+          backups.emplace_back(target, bak);
+        }
+        fs::rename(staging / r, target);
+        moved.emplace_back(target, staging / r);
+      }
+    } catch (const fs::filesystem_error& e) {
+      std::error_code ec;
+      for (const auto& [target, from] : moved) fs::rename(target, from, ec);
+      for (const auto& [target, bak] : backups) fs::rename(bak, target, ec);
+      throw OutputError(out_dir.string() + ": cannot move the finished outputs into place (" +
+                        e.code().message() + ")");
+    }
+    for (const auto& [fmt, r] : made) {
+      ExportedFile ef;
+      ef.format = fmt;
+      ef.path = out_dir / r;
+      ef.bytes = tree_bytes(ef.path);
+      rep.files.push_back(ef);
+    }
+    std::error_code ec;
+    fs::remove_all(staging, ec);
+  } catch (...) {
+    std::error_code ec;
+    fs::remove_all(staging, ec);
+    if (!existed) fs::remove(out_dir, ec);  // only succeeds when empty
+    throw;
+  }
+  return rep;
+}
+
+ExportReport export_files(const fs::path& map_path, const fs::path& route_path,
+                          const fs::path& out_dir, const ExportOptions& options) {
+  options.check();  // before reading: a bad option fails fast
+  if (same_file(out_dir / (options.stem + ".tif"), map_path))
+    throw InputError(map_path.string() + ": the export would overwrite its input; choose another "
+                     "--out directory");
+  LayoutRaster map = read_geotiff(map_path);
+  if (map.empty() || !map_has_content(map))
+    throw InputError(map_path.string() +
+                     ": the map is empty: no mapped pixel has any class set; nothing to export "
+                     "- render or generate a map first");
+  if (route_path.empty()) return export_map(map, nullptr, out_dir, options);
+  Route route = read_route(route_path, map.geo);
+  check_route_on_map(map, route, route_path.string(), options.min_route_inside);
+  if (!map.metadata.count("route")) map.metadata["route"] = route_path.filename().string();
+  return export_map(map, &route, out_dir, options);
+}
+
+}  // namespace mapprior
