@@ -4,8 +4,11 @@
 //   MapReadOptions opt;                               // resolution, margin
 //   LayoutRaster berlin = read_map("osm.net.xml", opt);   // .net.xml, .osm, .json, .tif
 //   MapFormat f = detect_format("scene.json");        // MapFormat::kNuScenes
+//   RenderOptions ro;  render_map("osm.net.xml", "out", ro);   // out/overview.png, out/map.tif
 #include <filesystem>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "mapprior/core/layout_raster.h"
 
@@ -24,5 +27,17 @@ struct MapReadOptions {
 MapFormat detect_format(const fs::path& path);
 // Throws InputError naming the file and the problem (missing, malformed, no lanes ...).
 LayoutRaster read_map(const fs::path& path, const MapReadOptions& options = {});
+
+struct RenderOptions {
+  MapReadOptions read;   // how the source is read
+  int max_side = 4096;   // overview.png: longer side in pixels (downsampled, area-averaged)
+  void check() const;    // throws InputError explaining what is wrong
+};
+
+// Renders a whole source as out_dir/overview.png and out_dir/map.tif (6-band GeoTIFF).
+// Checks out_dir is writable before reading; each file is written atomically. Returns a summary
+// (size, extent, class fractions, seconds per stage) for --json style output.
+nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
+                          const RenderOptions& options = {});
 
 }  // namespace mapprior
