@@ -148,6 +148,37 @@ std::vector<Box2> region_rectangles(const MaskRegions& regions, int label) {
   return boxes;
 }
 
+Ring chamfer_corners(const Ring& ring, const std::function<bool(const Vec2&)>& keep) {
+  const std::size_t n = ring.size();
+  if (n < 3) return ring;
+  Ring out;
+  out.reserve(2 * n);
+  auto push = [&](const Vec2& p) {
+    if (out.empty() || out.back() != p) out.push_back(p);
+  };
+  for (std::size_t i = 0; i < n; ++i) {
+    const Vec2& prev = ring[(i + n - 1) % n];
+    const Vec2& v = ring[i];
+    const Vec2& next = ring[(i + 1) % n];
+    // Only staircase corners (one edge a single pixel long) are cut; rectangle corners stay.
+    const double shortest = std::min((prev - v).norm(), (next - v).norm());
+    if ((keep && keep(v)) || shortest > 1.0) {
+      push(v);
+    } else {
+      // Half a pixel along each edge at most: the midpoint of a 1-px staircase step.
+      auto toward = [&](const Vec2& q) {
+        const Vec2 d = q - v;
+        const double len = d.norm();
+        return len <= 1.0 ? Vec2(0.5 * (v + q)) : Vec2(v + d * (0.5 / len));
+      };
+      push(toward(prev));
+      push(toward(next));
+    }
+  }
+  while (out.size() > 1 && out.front() == out.back()) out.pop_back();
+  return out.size() >= 3 ? out : ring;
+}
+
 std::vector<std::uint8_t> thin_mask(const std::uint8_t* mask, int width, int height,
                                     std::ptrdiff_t stride, std::uint8_t threshold) {
   // Padded by one pixel so neighbour reads need no bounds checks.

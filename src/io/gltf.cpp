@@ -55,26 +55,27 @@ double srgb_to_linear(std::uint8_t v) {
   return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
 }
 
-// Douglas-Peucker per chain between vertices on the tile border, which stay fixed so the
-// neighbouring tile's outline meets them exactly.
+// Corners cut at 45 degrees, then Douglas-Peucker per chain between vertices on the tile border,
+// which stay fixed so the neighbouring tile's outline meets them exactly.
 Ring simplify_anchored(const Ring& ring, int w, int h, double tol) {
   if (tol <= 0 || ring.size() < 4) return ring;
   auto anchored = [&](const Vec2& p) {
     return p.x() == 0 || p.x() == w || p.y() == 0 || p.y() == -h;
   };
+  const Ring cut = chamfer_corners(ring, anchored);
   std::vector<std::size_t> anchors;
-  for (std::size_t i = 0; i < ring.size(); ++i)
-    if (anchored(ring[i])) anchors.push_back(i);
+  for (std::size_t i = 0; i < cut.size(); ++i)
+    if (anchored(cut[i])) anchors.push_back(i);
   Ring out;
   if (anchors.empty()) {
-    out = simplify_ring(ring, tol);
+    out = simplify_ring(cut, tol);
   } else {
-    const std::size_t n = ring.size();
+    const std::size_t n = cut.size();
     for (std::size_t k = 0; k < anchors.size(); ++k) {
       std::size_t a = anchors[k], b = anchors[(k + 1) % anchors.size()];
       Polyline chain;
       for (std::size_t i = a;; i = (i + 1) % n) {
-        chain.push_back(ring[i]);
+        chain.push_back(cut[i]);
         if (i == b && chain.size() > 1) break;
       }
       chain = simplify(chain, tol);

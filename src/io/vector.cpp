@@ -79,14 +79,12 @@ class Writer {
       g->addRing(&hr);
     }
     if (opt_.simplify_tolerance <= 0) return g;
-    if (OGRGeometryFactory::haveGEOS()) {
-      std::unique_ptr<OGRGeometry> s(g->SimplifyPreserveTopology(opt_.simplify_tolerance));
-      if (s && !s->IsEmpty()) return s;
-      return g;
-    }
-    // Without GEOS: Douglas-Peucker per ring (may self-touch, never loses a ring).
-    Polygon simple{simplify_ring(poly.outer, opt_.simplify_tolerance / res_), {}};
-    for (const Ring& h : poly.holes) simple.holes.push_back(simplify_ring(h, opt_.simplify_tolerance / res_));
+    // Douglas-Peucker per ring (GEOS SimplifyPreserveTopology took 40 s on Berlin's walkway
+    // network). A ring that would collapse keeps its exact outline; rings may touch but the
+    // tolerance (< 1 px) keeps them from crossing in practice.
+    const double tol = opt_.simplify_tolerance / res_;
+    Polygon simple{simplify_ring(chamfer_corners(poly.outer), tol), {}};
+    for (const Ring& h : poly.holes) simple.holes.push_back(simplify_ring(chamfer_corners(h), tol));
     auto out = std::make_unique<OGRPolygon>();
     OGRLinearRing o2 = ring(simple.outer);
     out->addRing(&o2);

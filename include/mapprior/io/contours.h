@@ -11,6 +11,7 @@
 // outlines cover exactly the set pixels, so tiles traced separately join without gaps.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "mapprior/core/geometry.h"
@@ -37,6 +38,13 @@ MaskRegions trace_regions(const std::uint8_t* mask, int width, int height, std::
 // Axis-aligned boxes (same frame as the polygons) that cover exactly the pixels of component
 // `label`: horizontal runs merged down while they repeat. A fallback that always triangulates.
 std::vector<Box2> region_rectangles(const MaskRegions& regions, int label);
+
+// Cuts staircase corners (one incident edge at most 1 px long) at 45 degrees: points half a pixel
+// along its two edges (midpoints when shorter) replace it. Longer corners, and those for which
+// keep(p) is true (tile-border vertices), stay. Pixel staircases become near-straight chains that
+// Douglas-Peucker can straighten at sub-pixel tolerance; area changes by 1/8 px2 per corner,
+// convex and concave corners cancelling along a staircase.
+Ring chamfer_corners(const Ring& ring, const std::function<bool(const Vec2&)>& keep = {});
 
 // Zhang-Suen thinning of the set pixels to 1-px wide, 8-connected centre lines, with corner
 // pixels removed so each line pixel has at most two neighbours along a line. Returns 0/1 bytes.

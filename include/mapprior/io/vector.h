@@ -23,7 +23,7 @@ namespace mapprior {
 namespace fs = std::filesystem;
 
 struct VectorOptions {
-  double simplify_tolerance = 0.25;  // metres; topology-preserving (GEOS), 0 = exact pixel edges
+  double simplify_tolerance = 0.25;  // metres; Douglas-Peucker per ring, 0 = exact pixel edges
   double min_centerline_length = 1.0;  // metres; shorter skeleton pieces (spurs) are dropped
   bool rfc7946 = false;  // GeoJSON only: write WGS84 lon/lat (RFC 7946) instead of the raster CRS
   std::uint8_t threshold = 128;  // a class is present where value >= threshold
