@@ -413,6 +413,21 @@ cv::Mat to_mat(const BinaryMask& m) {
   return out;
 }
 
+// Thinning erodes open ends by about half the road width, which at a window border would cut
+// every road that leaves the window short. Thin a copy padded by replicating the border pixels
+// and crop it back, so roads that cross the border keep their skeleton up to it.
+BinaryMask thin_padded(const BinaryMask& m, int pad) {
+  pad = std::max(0, pad);
+  BinaryMask big(m.width + 2 * pad, m.height + 2 * pad);
+  for (int r = 0; r < big.height; ++r)
+    for (int c = 0; c < big.width; ++c)
+      big.at(r, c) = m.at(std::clamp(r - pad, 0, m.height - 1), std::clamp(c - pad, 0, m.width - 1));
+  BinaryMask t = zhang_suen_thin(big), out(m.width, m.height);
+  for (int r = 0; r < m.height; ++r)
+    for (int c = 0; c < m.width; ++c) out.at(r, c) = t.at(r + pad, c + pad);
+  return out;
+}
+
 }  // namespace
 
 BinaryMask zhang_suen_thin(const BinaryMask& mask) {
@@ -570,12 +585,13 @@ LayoutStats layout_stats(const std::uint8_t* planes, int height, int width,
   {
     BinaryMask drivable = mask_of(static_cast<int>(LayoutClass::kDrivable));
     s.drivable_components = static_cast<std::uint64_t>(count_components(drivable));
-    BinaryMask skel = zhang_suen_thin(drivable);
+    BinaryMask skel = thin_padded(drivable, options.border_pad);
     s.road_km = skeleton_length_px(skel) * km_per_px;
     s.junctions = static_cast<std::uint64_t>(count_junctions(skel));
   }
   s.divider_km =
-      skeleton_length_px(zhang_suen_thin(mask_of(static_cast<int>(LayoutClass::kDivider)))) *
+      skeleton_length_px(thin_padded(mask_of(static_cast<int>(LayoutClass::kDivider)),
+                                     options.border_pad)) *
       km_per_px;
   s.crossings =
       static_cast<std::uint64_t>(count_components(mask_of(static_cast<int>(LayoutClass::kPedCrossing))));

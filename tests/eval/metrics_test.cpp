@@ -225,9 +225,11 @@ TEST(LayoutStats, PlusHasOneJunction) {
 // Zhang-Suen, divider: sub-iteration 1 removes all of row 11 (N·E·S = 0, E·S·W = 0, A = 1) and
 // the two row-10 corners (10,5) and (10,44); row 10 cols 6..43 stays (38 px, A = 2 inside,
 // B = 1 at the ends) -> 37 px = 18.5 m.
-// Drivable: sub-iteration 1 removes row 11, (9,0), (9,59), (10,59); sub-iteration 2 removes
-// row 9 and (10,0), (10,58) -> row 10 cols 1..57 (57 px) -> 56 px = 28 m.
-// Divider per road km = 18.5 / 28; crossings: 2 blobs / 0.028 km = 71.43 per km.
+// Drivable, unpadded: sub-iteration 1 removes row 11, (9,0), (9,59), (10,59); sub-iteration 2
+// removes row 9 and (10,0), (10,58) -> row 10 cols 1..57 (57 px) -> 56 px = 28 m.
+// layout_stats pads by replicating the border (border_pad 32), so the same erosion happens
+// 32 px outside, and the cropped skeleton is row 10 cols 0..59 -> 59 px = 29.5 m.
+// Divider per road km = 18.5 / 29.5; crossings: 2 blobs / 0.0295 km = 67.80 per km.
 TEST(LayoutStats, DividerLengthOnStraightRoad) {
   const int W = 60, H = 20, n = W * H;
   std::vector<std::uint8_t> planes(kNumClasses * n, 0);
@@ -246,13 +248,22 @@ TEST(LayoutStats, DividerLengthOnStraightRoad) {
   EXPECT_EQ(skel.count(), 38u);
   for (int c = 6; c <= 43; ++c) EXPECT_EQ(skel.at(10, c), 1) << c;
 
+  BinaryMask road(W, H);
+  for (int i = 0; i < n; ++i) road.data[i] = planes[i] != 0;
+  BinaryMask road_skel = zhang_suen_thin(road);
+  EXPECT_EQ(road_skel.count(), 57u);
+  EXPECT_NEAR(skeleton_length_px(road_skel), 56, 1e-12);
+
   LayoutStats s = layout_stats(planes.data(), H, W, nullptr, 0.5);
   EXPECT_NEAR(s.divider_km, 0.0185, 1e-12);
-  EXPECT_NEAR(s.road_km, 0.028, 1e-12);
-  EXPECT_NEAR(*s.divider_per_road_km(), 18.5 / 28, 1e-9);
+  EXPECT_NEAR(s.road_km, 0.0295, 1e-12);
+  EXPECT_NEAR(*s.divider_per_road_km(), 18.5 / 29.5, 1e-9);
   EXPECT_EQ(s.junctions, 0u);
   EXPECT_EQ(s.crossings, 2u);
-  EXPECT_NEAR(*s.crossings_per_km(), 2 / 0.028, 1e-6);
+  EXPECT_NEAR(*s.crossings_per_km(), 2 / 0.0295, 1e-6);
+  LayoutStatsOptions unpadded;
+  unpadded.border_pad = 0;
+  EXPECT_NEAR(layout_stats(planes.data(), H, W, nullptr, 0.5, unpadded).road_km, 0.028, 1e-12);
 }
 
 // 64 x 64, borders every 16 px (rows and cols 16, 32, 48); only drivable varies with the column.

@@ -229,8 +229,13 @@ struct SeamLines {
 struct LayoutStatsOptions {
   int threshold = 128;  // a uint8 class value >= threshold is on (p >= 0.5 for p * 255 maps)
   SeamLines seams;      // empty: no seam score
+  // Skeletons are taken on a copy padded by this many px of replicated border, then cropped:
+  // without it, thinning shortens every road leaving the raster by about half its width.
+  int border_pad = 32;
 };
 
+// Road and divider lengths: skeletons (zhang_suen_thin on a border-padded copy, see
+// LayoutStatsOptions::border_pad) measured with skeleton_length_px. Junctions: count_junctions.
 // Raw totals, so statistics of many windows pool by add(); the per-km figures are ratios of the
 // pooled totals. Lengths are of skeletons, in km; areas in km².
 struct LayoutStats {
