@@ -138,7 +138,8 @@ void register_eval(CLI::App& app, Registry& reg) {
   eval->require_subcommand(1);
   register_eval_stats(*eval, reg);
   register_eval_compare(*eval, reg);
-  // More subcommands (recon, realism, refine) register here: declare
+  register_eval_recon(*eval, reg);  // cmd_eval_recon.cpp
+  // More subcommands (realism, refine) register here: declare
   // `void register_eval_<name>(CLI::App& eval, Registry& reg);` in commands.h, define it in its
   // own file, and call it on *eval.
 }
