@@ -1,0 +1,11 @@
+# Benchmarks, one executable each, written to ${PROJECT_BINARY_DIR}/bin.
+if(TARGET mapprior_model)
+  add_executable(mapprior_bench_prior bench_prior.cpp)
+  set_target_properties(mapprior_bench_prior PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  target_link_libraries(mapprior_bench_prior PRIVATE mapprior::core mapprior::model)
+endif()
+if(NOT MAPPRIOR_MODEL_ONLY)
+  add_executable(mapprior_bench_export bench_export.cpp)
+  set_target_properties(mapprior_bench_export PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  target_link_libraries(mapprior_bench_export PRIVATE mapprior::core mapprior::io mapprior::data)
+endif()
