@@ -381,13 +381,20 @@ LayoutRaster rasterize_sumo_net(const SumoNet& net, const MapReadOptions& option
   for (const auto& j : net.junctions) junctions[j.id] = &j;
 
   // Junctions touching an edge with a motor-vehicle lane; the rest are footway or rail nodes.
-  std::unordered_set<std::string> vehicle_junctions;
+  // Junctions touching only footways are path nodes: walkway, so paths have no gaps.
+  std::unordered_set<std::string> vehicle_junctions, foot_junctions;
   for (const auto& e : net.edges) {
     if (e.function != SumoEdgeFunction::kNormal) continue;
     bool motor = std::any_of(e.lanes.begin(), e.lanes.end(), [](const auto& l) { return l.motor; });
-    if (!motor) continue;
-    vehicle_junctions.insert(e.from);
-    vehicle_junctions.insert(e.to);
+    bool foot = std::any_of(e.lanes.begin(), e.lanes.end(),
+                            [](const auto& l) { return l.pedestrian && !l.motor && !l.rail; });
+    if (motor) {
+      vehicle_junctions.insert(e.from);
+      vehicle_junctions.insert(e.to);
+    } else if (foot) {
+      foot_junctions.insert(e.from);
+      foot_junctions.insert(e.to);
+    }
   }
 
   // Lanes (edge id, index) that must yield or stop: link states m (minor), s (stop), w (all-way).
@@ -446,9 +453,13 @@ LayoutRaster rasterize_sumo_net(const SumoNet& net, const MapReadOptions& option
         break;
     }
   }
-  for (const auto& j : net.junctions)
-    if (j.type != "internal" && j.shape.size() >= 3 && vehicle_junctions.count(j.id))
+  for (const auto& j : net.junctions) {
+    if (j.type == "internal" || j.shape.size() < 3) continue;
+    if (vehicle_junctions.count(j.id))
       junction_area.general.push_back(j.shape);
+    else if (foot_junctions.count(j.id))
+      walk.general.push_back(j.shape);
+  }
 
   // Extent: what was drawn (rail lines and footway-only junctions stretch convBoundary).
   Box2 box;

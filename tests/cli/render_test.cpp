@@ -56,19 +56,19 @@ TEST(CliRender, WritesOverviewAndGeoTiff) {
   ASSERT_NE(ds, nullptr);
   EXPECT_EQ(ds->GetRasterCount(), 6);
   EXPECT_EQ(ds->GetRasterXSize(), 452);
-  EXPECT_EQ(ds->GetRasterYSize(), 273);
+  EXPECT_EQ(ds->GetRasterYSize(), 293);
   EXPECT_STREQ(ds->GetRasterBand(1)->GetDescription(), "drivable_area");
   EXPECT_STREQ(ds->GetRasterBand(6)->GetDescription(), "divider");
   double gt[6];
   ASSERT_EQ(ds->GetGeoTransform(gt), CE_None);
   EXPECT_DOUBLE_EQ(gt[0], -13.0 + 1000.0);  // local origin + crs_offset (-netOffset)
-  EXPECT_DOUBLE_EQ(gt[3], 123.0 + 2000.0);
+  EXPECT_DOUBLE_EQ(gt[3], 133.0 + 2000.0);
   EXPECT_DOUBLE_EQ(gt[1], 0.5);
   ASSERT_NE(ds->GetSpatialRef(), nullptr);
   EXPECT_NE(std::string(ds->GetProjectionRef()).find("UTM"), std::string::npos);
-  // Drivable at the WC lane centre (40.1, -1.6): col (40.1+13)/0.5, row (123+1.6)/0.5.
+  // Drivable at the WC lane centre (40.1, -1.6): col (40.1+13)/0.5, row (133+1.6)/0.5.
   std::uint8_t v = 0;
-  ASSERT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 106, 249, 1, 1, &v, 1, 1, GDT_Byte, 0, 0,
+  ASSERT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 106, 269, 1, 1, &v, 1, 1, GDT_Byte, 0, 0,
                                            nullptr),
             CE_None);
   EXPECT_EQ(v, 255);

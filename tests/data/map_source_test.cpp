@@ -65,7 +65,7 @@ TEST(DetectFormat, ByExtensionAndRootElement) {
 TEST(ReadMap, SumoNetMatchesTheDirectReader) {
   LayoutRaster r = read_map(kFixtures / "tiny_crossing.net.xml");
   EXPECT_EQ(r.width(), 452);
-  EXPECT_EQ(r.height(), 273);
+  EXPECT_EQ(r.height(), 293);
   EXPECT_EQ(r.metadata.at("source_format"), "sumo_net");
   EXPECT_GT(r.class_fraction(0), 0.02);
 }

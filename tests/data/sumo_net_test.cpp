@@ -105,9 +105,9 @@ TEST_F(TinyNet, GeoreferenceAndCrop) {
   // Drawn extent x in [-5, 205], y in [-5.2, 125], plus the default 8 m margin. The tram line at
   // x 300..400 is not drawn and must not widen the raster.
   EXPECT_DOUBLE_EQ(r.geo.origin_x, -13.0);
-  EXPECT_DOUBLE_EQ(r.geo.origin_y, 123.0);  // footway P1 - P2 ends at y 115; P2 is not drawn
+  EXPECT_DOUBLE_EQ(r.geo.origin_y, 133.0);  // footway junction P2 reaches y 125
   EXPECT_EQ(r.width(), 452);   // (213 - -13) / 0.5
-  EXPECT_EQ(r.height(), 273);  // (123 - -13.2) / 0.5 rounded up
+  EXPECT_EQ(r.height(), 293);  // (133 - -13.2) / 0.5 rounded up
   EXPECT_EQ(r.class_fraction(static_cast<int>(LayoutClass::kCarpark)), 0.0);
 }
 
@@ -171,6 +171,9 @@ TEST_F(TinyNet, NoRoadInTheParkFootwayJunctions) {
   const LayoutRaster& r = *raster_;
   EXPECT_EQ(at(r, LayoutClass::kDrivable, 100.1, 60.1), 0);   // footway junction P1
   EXPECT_EQ(at(r, LayoutClass::kDrivable, 100.1, 120.1), 0);  // P2
+  // Footway-only junctions are path nodes: walkway, so the path has no gap there.
+  EXPECT_EQ(at(r, LayoutClass::kWalkway, 103.1, 60.1), 255);
+  EXPECT_EQ(at(r, LayoutClass::kWalkway, 103.1, 120.1), 255);
   EXPECT_EQ(at(r, LayoutClass::kWalkway, 100.1, 90.1), 255);  // the footway
   EXPECT_EQ(at(r, LayoutClass::kDrivable, 100.1, 90.1), 0);
 }
@@ -181,7 +184,7 @@ TEST_F(TinyNet, ResolutionOptionScalesTheRaster) {
   opt.margin = 0.0;
   LayoutRaster r = read_sumo_net(kFixtures / "tiny_crossing.net.xml", opt);
   EXPECT_EQ(r.width(), 210);  // x -5 .. 205
-  EXPECT_EQ(r.height(), 121);  // y -5.2 .. 115 -> origin 115, 121 rows reach -6
+  EXPECT_EQ(r.height(), 131);  // y -5.2 .. 125 -> origin 125, 131 rows reach -6
   EXPECT_EQ(at(r, LayoutClass::kDrivable, 40.5, -1.5), 255);
 }
 
