@@ -33,10 +33,9 @@ if(NOT MAPPRIOR_MODEL_ONLY)
   add_subdirectory(src/data)
   add_subdirectory(src/eval)
 endif()
-find_package(Torch QUIET)
-if(Torch_FOUND)
-  add_subdirectory(src/model)
-endif()
+# The CLI needs the model; a model-only build is LibTorch + core alone.
+find_package(Torch REQUIRED)
+add_subdirectory(src/model)
 
 if(NOT MAPPRIOR_MODEL_ONLY)
   add_subdirectory(tools/mapprior)

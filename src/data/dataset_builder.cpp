@@ -4,6 +4,7 @@
 #include <array>
 #include <chrono>
 #include <cmath>
+#include <map>
 #include <random>
 #include <thread>
 
@@ -24,10 +25,15 @@ namespace mapprior {
 std::vector<DatasetSource> DatasetBuildOptions::default_sources() {
   const fs::path tools = "/usr/share/sumo/tools";
   const fs::path real = tools / "sumolib/scenario/scenarios/RealWorld";
+  // acosta and pasubio overlap by about 1.2 km² of Bologna. Their offsets into one frame (that of
+  // RealWorld/joined, their union) were measured by matching identical lane shapes: 185 lanes of
+  // acosta and 105 of pasubio agree to 0.01 m.
   return {
-      {"berlin_drt", tools / "game/DRT/osm.net.xml", false, 1.0},
-      {"bologna_acosta", real / "acosta/acosta_buslanes.net.xml", true, 1.0},
-      {"bologna_pasubio", real / "pasubio/pasubio_buslanes.net.xml", true, 1.0},
+      {"berlin_drt", tools / "game/DRT/osm.net.xml", false, 1.0, "", {0, 0}},
+      {"bologna_acosta", real / "acosta/acosta_buslanes.net.xml", true, 1.0, "bologna",
+       {346.83, 207.06}},
+      {"bologna_pasubio", real / "pasubio/pasubio_buslanes.net.xml", true, 1.0, "bologna",
+       {0.0, 783.69}},
   };
 }
 
@@ -173,14 +179,10 @@ void cut_window(const LayoutRaster& raster, double cx, double cy, double angle_d
   apply_dihedral(flip, size, kNumClasses, out);
 }
 
-HoldoutBlock holdout_block(const LayoutRaster& raster, const DatasetBuildOptions& o) {
-  const auto& g = raster.geo;
-  double w = raster.width() * g.resolution, h = raster.height() * g.resolution;
-  HoldoutBlock b;
-  b.x0 = g.origin_x + o.holdout_x0 * w;
-  b.x1 = g.origin_x + o.holdout_x1 * w;
-  b.y1 = g.origin_y;
-  b.y0 = g.origin_y - h;
+HoldoutBlock holdout_block(const HoldoutBlock& e, const DatasetBuildOptions& o) {
+  HoldoutBlock b = e;
+  b.x0 = e.x0 + o.holdout_x0 * (e.x1 - e.x0);
+  b.x1 = e.x0 + o.holdout_x1 * (e.x1 - e.x0);
   return b;
 }
 
@@ -320,14 +322,39 @@ DatasetManifest build_dataset(const DatasetBuildOptions& o) {
     if (p.raster.empty()) throw InputError(src.path.string() + ": map source rasterized to nothing");
     if (std::abs(p.raster.geo.resolution - kMetersPerPixel) > 1e-9)
       throw InputError(src.path.string() + ": resolution must be 0.5 m/px for training windows");
-    p.block = holdout_block(p.raster, o);
-    prepare_regions(&p, o);
-    log::info() << "source " << src.name << ": " << p.raster.width() << " x " << p.raster.height()
-                << " px, drivable " << p.raster.class_fraction(0) * 100 << "%, train area "
-                << p.region[0].area / 1e6 << " km², val area " << p.region[1].area / 1e6
-                << " km² (" << std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count()
-                << " s)";
+    log::debug() << "read " << src.name << " in "
+                 << std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count()
+                 << " s";
     sources.push_back(std::move(p));
+  }
+
+  // One block per frame, on the union of its sources' extents, then back into each local frame.
+  auto frame_of = [](const PreparedSource& s) {
+    return s.source.frame.empty() ? "source:" + s.source.name : s.source.frame;
+  };
+  std::map<std::string, HoldoutBlock> frame_extent;
+  for (const auto& s : sources) {
+    const auto& g = s.raster.geo;
+    const Eigen::Vector2d& off = s.source.frame_offset;
+    HoldoutBlock e{g.origin_x + off.x(), g.origin_y - s.raster.height() * g.resolution + off.y(),
+                   g.origin_x + s.raster.width() * g.resolution + off.x(), g.origin_y + off.y()};
+    auto it = frame_extent.find(frame_of(s));
+    if (it == frame_extent.end()) {
+      frame_extent[frame_of(s)] = e;
+    } else {
+      HoldoutBlock& u = it->second;
+      u = {std::min(u.x0, e.x0), std::min(u.y0, e.y0), std::max(u.x1, e.x1), std::max(u.y1, e.y1)};
+    }
+  }
+  for (auto& s : sources) {
+    HoldoutBlock fb = holdout_block(frame_extent[frame_of(s)], o);
+    const Eigen::Vector2d& off = s.source.frame_offset;
+    s.block = {fb.x0 - off.x(), fb.y0 - off.y(), fb.x1 - off.x(), fb.y1 - off.y()};
+    prepare_regions(&s, o);
+    log::info() << "source " << s.source.name << ": " << s.raster.width() << " x "
+                << s.raster.height() << " px, drivable " << s.raster.class_fraction(0) * 100
+                << "%, train area " << s.region[0].area / 1e6 << " km², val area "
+                << s.region[1].area / 1e6 << " km²";
   }
 
   nlohmann::json m;
@@ -362,6 +389,8 @@ DatasetManifest build_dataset(const DatasetBuildOptions& o) {
                             {"train_area_km2", s.region[0].area / 1e6},
                             {"val_area_km2", s.region[1].area / 1e6}});
     m["blocks"].push_back({{"source", s.source.name},
+                           {"frame", frame_of(s)},
+                           {"frame_offset", {s.source.frame_offset.x(), s.source.frame_offset.y()}},
                            {"split", "val"},
                            {"x0", s.block.x0},
                            {"y0", s.block.y0},

@@ -132,3 +132,36 @@ TEST(DatasetBuild, BerlinIsDeterministicAndSplitsDoNotTouch) {
   EXPECT_GT(drivable, 0.1);
   EXPECT_LT(drivable, 0.9);
 }
+
+// acosta and pasubio cover overlapping ground: one block, in their shared frame, must be held
+// out of both, or pasubio's train windows would show acosta's validation streets.
+TEST(DatasetBuild, OverlappingBolognaNetsShareOneHoldoutBlock) {
+  auto defaults = DatasetBuildOptions::default_sources();
+  if (!fs::exists(defaults[1].path) || !fs::exists(defaults[2].path))
+    GTEST_SKIP() << "sumo-tools not installed";
+  mapprior_test::TempDir tmp;
+  DatasetBuildOptions o;
+  o.sources = {defaults[1], defaults[2]};
+  o.train_windows = 60;
+  o.val_windows = 12;
+  o.out = tmp / "ds";
+  DatasetManifest m = build_dataset(o);
+  const auto& a = m.json["blocks"][0];
+  const auto& p = m.json["blocks"][1];
+  EXPECT_EQ(a["frame"], p["frame"]);
+  for (const char* k : {"x0", "x1"}) {
+    double ax = a[k].get<double>() + a["frame_offset"][0].get<double>();
+    double px = p[k].get<double>() + p["frame_offset"][0].get<double>();
+    EXPECT_NEAR(ax, px, 1e-6) << k;
+  }
+  // Every train window, in the shared frame, keeps clear of the block.
+  const double radius = 0.5 * 192 * 0.5 * std::sqrt(2.0);
+  double bx0 = a["x0"].get<double>() + a["frame_offset"][0].get<double>();
+  double bx1 = a["x1"].get<double>() + a["frame_offset"][0].get<double>();
+  WindowDataset train(tmp / "ds" / "train.mpw");
+  for (std::uint64_t i = 0; i < train.size(); ++i) {
+    const auto& r = train.record(i);
+    double fx = r.center_x + m.json["blocks"][r.source]["frame_offset"][0].get<double>();
+    EXPECT_TRUE(fx <= bx0 - radius || fx >= bx1 + radius) << "train window " << i;
+  }
+}

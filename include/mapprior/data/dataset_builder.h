@@ -24,6 +24,10 @@ struct DatasetSource {
   fs::path path;                   // any format read_map() accepts
   bool rebuild_sidewalks = false;  // SUMO nets without sidewalks: netconvert --sidewalks.guess
   double weight = 1.0;             // relative share of windows, times the source's usable area
+  // Sources that cover the same ground share a frame, so that one hold-out block (placed on
+  // their union) is held out of all of them. Empty: the source has a frame of its own.
+  std::string frame;
+  Eigen::Vector2d frame_offset = Eigen::Vector2d::Zero();  // metres: frame = local + offset
 };
 
 // A rectangle in a source's local frame (metres) whose windows are validation only.
@@ -54,8 +58,9 @@ struct DatasetManifest {
 
 DatasetManifest build_dataset(const DatasetBuildOptions& options);
 
-// The hold-out block of a raster's extent for the given options (in local metres).
-HoldoutBlock holdout_block(const LayoutRaster& raster, const DatasetBuildOptions& options);
+// The hold-out block of an extent (x0, y0, x1, y1 in metres) for the given options: the
+// [holdout_x0, holdout_x1] fraction of its width, full height.
+HoldoutBlock holdout_block(const HoldoutBlock& extent, const DatasetBuildOptions& options);
 
 // Cuts one window: rotate by angle_deg about (cx, cy) metres, then apply dihedral transform flip
 // (0..7: bit 0 = transpose, bit 1 = flip rows, bit 2 = flip columns). Writes classes*size*size
