@@ -1,0 +1,36 @@
+#pragma once
+// Procedural routes for `mapprior generate`: a straight line east, or a smooth random curve from
+// a seed. Both start at (0, 0) in the local metric frame.
+//
+//   Route r = straight_route(500.0);                    // (0, 0) -> (500, 0)
+//   CurvyRouteOptions opt;  opt.seed = 7;
+//   Route c = curvy_route(30000.0, opt);                // 30 km, same seed -> same route
+#include <cstdint>
+
+#include "mapprior/core/route.h"
+
+namespace mapprior {
+
+struct CurvyRouteOptions {
+  std::uint64_t seed = 1;
+  double min_radius = 60.0;     // metres: |curvature| <= 1 / min_radius everywhere
+  double min_wavelength = 250;  // metres: shortest period of the curvature's sinusoids
+  double max_wavelength = 2500; // metres: longest period
+  int waves = 4;                // sinusoids summed
+  double vertex_spacing = 4.0;  // metres between output vertices
+  void check() const;           // throws InputError
+};
+
+// Throws InputError unless length > 0.
+Route straight_route(double length);
+// Curvature kappa(s) = sum_i a_i sin(2 pi s / lambda_i + phi_i) with random wavelengths, phases
+// and weights from the seed, scaled so sum_i |a_i| = 1 / min_radius; heading is its integral
+// (closed form, so vertices do not accumulate integration error). Throws InputError unless
+// length > 0.
+Route curvy_route(double length, const CurvyRouteOptions& options = {});
+
+// Parses a length with an optional unit: "30km", "500m", "1.5 km", "800" (metres).
+// Throws InputError for anything else or a value <= 0.
+double parse_length(const std::string& text);
+
+}  // namespace mapprior

@@ -1,0 +1,113 @@
+#pragma once
+// The frontier-expansion sampler (DESIGN §4): a perpetual map along a route. Windows of
+// window x window tokens step along the route; in each, the tokens already on the canvas stay
+// and the unknown ones are sampled autoregressively, in the dihedral scan order that reads the
+// known tokens first. The canvas is then decoded by the frozen prior in overlapping tiles.
+//
+//   FrontierSampler fs(prior, sampler);                // frozen VQ prior + token transformer
+//   FrontierOptions opt;  opt.seed = 7;  opt.width = 64;
+//   TokenCanvas canvas;
+//   FrontierStats st = fs.sample(route, canvas, opt);  // every token in the strip is now known
+//   LayoutRaster map = fs.decode(canvas, route, opt);  // 0/255 layers, nodata outside the strip
+//
+// Orientation: the prior's codes are not dihedral-equivariant (the code of a rotated patch is
+// not the rotated code), so the transform acts on token GRID positions only: the window's codes
+// keep their values and are read in one of 8 scan orders. The sampler is trained on the same
+// thing (sampler_trainer.h): encoded windows (themselves randomly flipped/rotated in pixel
+// space, which only adds realistic data) read in a random one of the 8 orders, with the order
+// given to the model as its start token. So every order the sampler meets here was in training,
+// and the decoder always sees codes in the canvas's own orientation.
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "mapprior/core/layout_raster.h"
+#include "mapprior/core/route.h"
+#include "mapprior/model/sampling.h"
+#include "mapprior/model/token_canvas.h"
+#include "mapprior/model/transformer.h"
+#include "mapprior/model/vq_autoencoder.h"
+
+namespace mapprior {
+
+// The 8 flips/rotations of an n x n grid. For transform d, cell (r, c) of the transformed grid
+// holds cell dihedral_source(d, n, r, c) of the original. d = 0 is the identity, 1-3 rotations,
+// 4 the transpose, 5-7 the other reflections.
+std::pair<int, int> dihedral_source(int d, int n, int r, int c);
+// perm[i] = original row-major index of transformed row-major index i.
+std::vector<std::int64_t> dihedral_permutation(int d, int n);
+// Pairs (i < j) in scan order with i unknown and j known: what a causal model cannot use.
+long unknown_before_known(const std::vector<std::uint8_t>& known_in_scan_order);
+// The transform with the fewest unknown-before-known pairs (ties: the smallest d). `known` is
+// row-major n x n in the original orientation.
+int best_dihedral(const std::vector<std::uint8_t>& known, int n, long* cost = nullptr);
+
+struct FrontierOptions {
+  double step = 32.0;         // metres between window centres along the route (32 m = 4 tokens)
+  double width = 64.0;        // metres: tokens whose centre is within width / 2 of the route are sampled
+  SamplingOptions sampling;   // temperature, top-k, top-p
+  std::uint64_t seed = 1;     // the same seed, models and route give the same canvas
+  int tile = 16;              // decoding tile side in tokens
+  int margin = 2;             // tokens decoded around each tile and discarded (no seams)
+  void check() const;         // throws InputError naming the option
+};
+
+struct FrontierStats {
+  long windows = 0;          // windows that sampled something
+  long cleanup_windows = 0;  // of which centred on strip tokens the route windows missed
+  long sampled = 0;          // tokens sampled (strip and the context before them)
+  long fed = 0;              // known tokens fed as context
+  double seconds = 0;
+};
+
+// The strip: tokens whose centre lies within width / 2 of the route, in route order.
+struct TokenStrip {
+  TokenCanvas mask{32};              // 1 inside the strip
+  std::vector<TokenCoord> order;     // each strip token once, in the order the route reaches it
+};
+TokenStrip strip_tokens(const Route& route, double width, double token_size);
+
+// One decoded tile: the codes' layers for token rectangle [col0, col0 + cols) x [row0, row0 + rows),
+// binary (0/255), kNumClasses planes of (rows * px) x (cols * px) pixels, row-major.
+struct DecodedTile {
+  std::int64_t col0 = 0, row0 = 0;
+  int cols = 0, rows = 0, pixels_per_token = 0;
+  std::vector<std::uint8_t> layers;
+};
+
+class FrontierSampler {
+ public:
+  // The sampler's vocabulary must equal the prior's codebook and its window the prior's latent
+  // grid; throws ModelError otherwise. Both are used in eval mode without gradients.
+  FrontierSampler(VQAutoencoder prior, TokenTransformer sampler);
+
+  int window() const { return window_; }
+  int pixels_per_token() const { return ppt_; }
+  double token_size() const { return ppt_ * kMetersPerPixel; }  // metres
+
+  // Samples every strip token of the route onto the canvas (known tokens are kept).
+  FrontierStats sample(const Route& route, TokenCanvas& canvas, const FrontierOptions& opt);
+  // Samples the unknown tokens of one window (origin col0, row0) that `need` marks (row-major,
+  // original orientation), plus the unknown ones before them in the chosen scan order.
+  // Returns the tokens sampled.
+  long sample_window(TokenCanvas& canvas, std::int64_t col0, std::int64_t row0,
+                     const std::vector<std::uint8_t>& need, const SamplingOptions& sampling,
+                     torch::Generator& gen, long* fed = nullptr);
+
+  // Decodes the strip's tiles one at a time, in row-major tile order, and hands each to `sink`
+  // (for streaming). Unknown tokens in a tile's margin take the prior's empty-map code.
+  void decode_tiles(const TokenCanvas& canvas, const TokenStrip& strip, const FrontierOptions& opt,
+                    const std::function<void(const DecodedTile&)>& sink);
+  // The strip's bounding rectangle as a raster (0.5 m pixels aligned to the token grid, world
+  // origin at token (0, 0)'s north-west corner); pixels of tokens outside the strip are nodata.
+  LayoutRaster decode(const TokenCanvas& canvas, const Route& route, const FrontierOptions& opt);
+  std::int32_t empty_code() const { return empty_code_; }
+
+ private:
+  VQAutoencoder prior_;
+  TokenTransformer sampler_;
+  int window_ = 0, ppt_ = 0;
+  std::int32_t empty_code_ = 0;
+};
+
+}  // namespace mapprior

@@ -1,0 +1,60 @@
+#pragma once
+// Training the token transformer on sequences from the frozen prior (DESIGN §3). Each sample is
+// a training window, flipped/rotated in pixel space by a random one of the 8 dihedral transforms
+// (data augmentation), encoded by the prior to its window x window codes, and read in a random
+// one of the 8 dihedral scan orders (the order is the start token; frontier_sampler.h explains
+// why the order acts on grid positions). Loss: cross-entropy over the codebook. Checkpoints,
+// Ctrl-C and --resume follow the prior's trainer (trainer.h).
+//
+//   SamplerTrainOptions opt;  opt.prior = "prior.safetensors";  opt.data = "data/ds";
+//   opt.out = "runs/sampler1";  opt.minutes = 60;
+//   SamplerTrainResult r = train_sampler(opt);  // RUN/checkpoint.pt, metrics.jsonl, sampler.safetensors
+#include <cstdint>
+#include <filesystem>
+#include <string>
+
+namespace mapprior {
+
+namespace fs = std::filesystem;
+
+struct SamplerTrainOptions {
+  std::string mode = "uncond";   // uncond (sketch guidance is not built yet)
+  fs::path prior;                // the frozen prior's .safetensors
+  fs::path data;                 // directory with train.mpw and val.mpw
+  fs::path out;                  // run directory: checkpoint.pt, metrics.jsonl, sampler.safetensors
+  fs::path config;               // transformer config JSON; empty = defaults (or the checkpoint's).
+                                 // vocab_size and window default to the prior's.
+  double minutes = 0;            // wall-clock budget of this invocation; 0 = no limit
+  long steps = 0;                // stop at this global step; 0 = no limit (one of the two needed)
+  bool resume = false;           // continue from out/checkpoint.pt
+  std::string device = "cpu";    // cpu | cuda
+  std::uint64_t seed = 1;        // initialisation, batches, augmentation
+  int batch_size = 16;           // sequences per step
+  double lr = 3e-4;              // Adam, betas (0.9, 0.95)
+  double grad_clip = 1.0;        // max gradient norm (0 = off)
+  double checkpoint_minutes = 5; // interval between checkpoints (and exports)
+  int eval_every = 100;          // steps between the validation loss on the fixed batch
+  int val_batch = 64;            // sequences in the fixed validation batch
+  int log_every = 10;            // steps between metrics.jsonl lines
+
+  void check() const;  // throws InputError naming the option and the fix
+};
+
+struct SamplerTrainResult {
+  long step = 0;             // global step reached
+  long samples = 0;          // sequences seen in this invocation
+  double seconds = 0;
+  double samples_per_second = 0;
+  double last_loss = 0;      // mean training loss over the last log interval
+  double val_loss = -1;      // last validation loss (-1 = not evaluated)
+  double first_loss = -1;    // loss of this invocation's first step
+  bool interrupted = false;  // stopped by Ctrl-C (state saved)
+};
+
+SamplerTrainResult train_sampler(const SamplerTrainOptions& opt);
+
+// A short id of a weights file (FNV-1a 64 of its bytes, 16 hex digits): changes with the weights.
+// Throws InputError when the file cannot be read.
+std::string weights_id(const fs::path& path);
+
+}  // namespace mapprior

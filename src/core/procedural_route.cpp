@@ -1,0 +1,91 @@
+#include "mapprior/core/procedural_route.h"
+
+#include <cmath>
+#include <random>
+#include <sstream>
+
+#include "mapprior/core/error.h"
+
+namespace mapprior {
+
+void CurvyRouteOptions::check() const {
+  if (!(min_radius > 0)) throw InputError("curvy route: min_radius must be > 0 metres");
+  if (!(min_wavelength > 0) || !(max_wavelength >= min_wavelength))
+    throw InputError("curvy route: need 0 < min_wavelength <= max_wavelength");
+  if (waves < 1) throw InputError("curvy route: waves must be >= 1");
+  if (!(vertex_spacing > 0)) throw InputError("curvy route: vertex_spacing must be > 0");
+}
+
+static void check_length(double length) {
+  if (!(length > 0) || !std::isfinite(length))
+    throw InputError("--length must be > 0 (for example 30km or 500m), got " +
+                     std::to_string(length) + " m");
+}
+
+Route straight_route(double length) {
+  check_length(length);
+  return Route({{0.0, 0.0}, {length, 0.0}}, "straight route");
+}
+
+Route curvy_route(double length, const CurvyRouteOptions& opt) {
+  check_length(length);
+  opt.check();
+  // std::mt19937_64 is specified bit-exactly; the uniform draws are made by hand, because the
+  // standard distributions are implementation-defined.
+  std::mt19937_64 rng(opt.seed);
+  auto uniform = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  const double pi = 3.14159265358979323846;
+  std::vector<double> a(opt.waves), k(opt.waves), phi(opt.waves);
+  double sum = 0;
+  for (int i = 0; i < opt.waves; ++i) {
+    double lam = opt.min_wavelength * std::pow(opt.max_wavelength / opt.min_wavelength, uniform());
+    k[i] = 2 * pi / lam;
+    phi[i] = 2 * pi * uniform();
+    a[i] = 0.25 + uniform();
+    sum += a[i];
+  }
+  for (double& ai : a) ai /= sum * opt.min_radius;
+  const double heading0 = 2 * pi * uniform();
+  // theta(s) = theta0 + sum_i a_i / k_i (cos(phi_i) - cos(k_i s + phi_i)).
+  auto heading = [&](double s) {
+    double t = heading0;
+    for (int i = 0; i < opt.waves; ++i) t += a[i] / k[i] * (std::cos(phi[i]) - std::cos(k[i] * s + phi[i]));
+    return t;
+  };
+  // Integrate position with Simpson's rule over each vertex interval (1 m sub-steps).
+  Polyline pts{{0.0, 0.0}};
+  Vec2 p(0.0, 0.0);
+  const int n = static_cast<int>(std::ceil(length / opt.vertex_spacing));
+  const int sub = std::max(1, static_cast<int>(std::ceil(opt.vertex_spacing)));
+  for (int v = 0; v < n; ++v) {
+    double s0 = v * opt.vertex_spacing, s1 = std::min(length, s0 + opt.vertex_spacing);
+    double h = (s1 - s0) / sub;
+    for (int j = 0; j < sub; ++j) {
+      double a0 = s0 + j * h, am = a0 + h / 2, a1 = a0 + h;
+      double c = (std::cos(heading(a0)) + 4 * std::cos(heading(am)) + std::cos(heading(a1))) / 6;
+      double s = (std::sin(heading(a0)) + 4 * std::sin(heading(am)) + std::sin(heading(a1))) / 6;
+      p += Vec2(c, s) * h;
+    }
+    pts.push_back(p);
+  }
+  return Route(pts, "curvy route");
+}
+
+double parse_length(const std::string& text) {
+  std::istringstream in(text);
+  double v = 0;
+  std::string unit;
+  if (!(in >> v)) throw InputError("--length '" + text + "': expected a number with km or m, like 30km");
+  in >> unit;
+  std::string rest;
+  if (in >> rest) throw InputError("--length '" + text + "': unexpected '" + rest + "'");
+  double scale = 0;
+  if (unit.empty() || unit == "m") scale = 1;
+  else if (unit == "km") scale = 1000;
+  else throw InputError("--length '" + text + "': unknown unit '" + unit + "'; use m or km");
+  if (!(v > 0) || !std::isfinite(v))
+    throw InputError("--length '" + text + "': the length must be > 0");
+  return v * scale;
+}
+
+}  // namespace mapprior

@@ -1,0 +1,412 @@
+#include "mapprior/model/sampler_trainer.h"
+
+#include <chrono>
+#include <fstream>
+#include <iomanip>
+#include <optional>
+#include <sstream>
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <torch/torch.h>
+
+#include "mapprior/core/atomic_file.h"
+#include "mapprior/core/error.h"
+#include "mapprior/core/interrupt.h"
+#include "mapprior/core/log.h"
+#include "mapprior/core/progress.h"
+#include "mapprior/core/threads.h"
+#include "mapprior/core/version.h"
+#include "mapprior/core/window_dataset.h"
+#include "mapprior/model/checkpoint.h"
+#include "mapprior/model/frontier_sampler.h"
+#include "mapprior/model/transformer.h"
+#include "mapprior/model/vq_autoencoder.h"
+
+namespace mapprior {
+
+void SamplerTrainOptions::check() const {
+  auto fail = [](const std::string& m) { throw InputError(m); };
+  if (mode != "uncond")
+    fail("--mode " + mode + ": only 'uncond' can be trained so far (sketch guidance is not built)");
+  if (prior.empty()) fail("--prior: give the frozen prior's .safetensors (mapprior train prior)");
+  if (data.empty()) fail("--data: give the dataset directory (with train.mpw and val.mpw)");
+  if (out.empty()) fail("--out: give a run directory for checkpoints and weights");
+  if (!(minutes >= 0)) fail("--minutes must be >= 0");
+  if (steps < 0) fail("--steps must be >= 0");
+  if (minutes == 0 && steps == 0)
+    fail("give --minutes or --steps (or both), otherwise training never stops");
+  if (device != "cpu" && device != "cuda") fail("--device must be cpu or cuda, not '" + device + "'");
+  if (batch_size < 1) fail("--batch-size must be >= 1");
+  if (!(lr > 0)) fail("--lr must be > 0");
+  if (!(grad_clip >= 0)) fail("--grad-clip must be >= 0");
+  if (!(checkpoint_minutes > 0)) fail("--checkpoint-minutes must be > 0");
+  if (eval_every < 1 || val_batch < 1 || log_every < 1)
+    fail("eval_every, val_batch and log_every must be >= 1");
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Code sequences of (window, pixel transform) pairs, encoded by the frozen prior on first use:
+// the prior is frozen, so a sequence never changes and each is encoded once per run.
+class TokenCache {
+ public:
+  TokenCache(const WindowDataset& ds, VQAutoencoder& prior, torch::Device dev)
+      : ds_(ds), prior_(prior), dev_(dev), n_(prior->config().latent_size()) {
+    const int s = prior->config().image_size;
+    for (int g = 0; g < 8; ++g) pixel_perm_[g] = torch::tensor(dihedral_permutation(g, s));
+    codes_.resize(ds.size() * 8 * n_ * n_);
+    have_.assign(ds.size() * 8, 0);
+  }
+
+  // [B, n * n] int64 codes, row-major in the transformed window's own orientation.
+  torch::Tensor get(const std::vector<std::int64_t>& window, const std::vector<int>& g) {
+    std::vector<std::size_t> missing;
+    for (std::size_t b = 0; b < window.size(); ++b)
+      if (!have_[window[b] * 8 + g[b]]) missing.push_back(b);
+    for (std::size_t i = 0; i < missing.size(); i += 16) encode(window, g, missing, i, std::min(missing.size(), i + 16));
+    auto out = torch::empty({static_cast<long>(window.size()), n_ * n_}, torch::kLong);
+    auto a = out.accessor<long, 2>();
+    for (std::size_t b = 0; b < window.size(); ++b) {
+      const std::int16_t* c = codes_.data() + (window[b] * 8 + g[b]) * n_ * n_;
+      for (int i = 0; i < n_ * n_; ++i) a[b][i] = c[i];
+    }
+    return out;
+  }
+
+ private:
+  void encode(const std::vector<std::int64_t>& window, const std::vector<int>& g,
+              const std::vector<std::size_t>& missing, std::size_t from, std::size_t to) {
+    torch::NoGradGuard ng;
+    const auto& pc = prior_->config();
+    const long S = pc.image_size;
+    auto x = torch::empty({static_cast<long>(to - from), pc.in_channels, S, S});
+    for (std::size_t i = from; i < to; ++i) {
+      const std::size_t b = missing[i];
+      auto w = torch::empty({pc.in_channels, S * S});
+      ds_.unpack(static_cast<std::uint64_t>(window[b]), w.data_ptr<float>());
+      x[static_cast<long>(i - from)].copy_(w.index_select(1, pixel_perm_[g[b]]).view({pc.in_channels, S, S}));
+    }
+    auto idx = prior_->encode(x.to(dev_)).cpu().flatten(1);
+    auto a = idx.accessor<long, 2>();
+    for (std::size_t i = from; i < to; ++i) {
+      const std::size_t b = missing[i];
+      std::int16_t* c = codes_.data() + (window[b] * 8 + g[b]) * n_ * n_;
+      for (int j = 0; j < n_ * n_; ++j) c[j] = static_cast<std::int16_t>(a[static_cast<long>(i - from)][j]);
+      have_[window[b] * 8 + g[b]] = 1;
+    }
+  }
+
+  const WindowDataset& ds_;
+  VQAutoencoder& prior_;
+  torch::Device dev_;
+  int n_;
+  torch::Tensor pixel_perm_[8];
+  std::vector<std::int16_t> codes_;
+  std::vector<std::uint8_t> have_;
+};
+
+// Reads each sequence in scan order d: seq[b, i] = codes[b, perm_d[i]].
+torch::Tensor to_scan_order(const torch::Tensor& codes, const torch::Tensor& order,
+                            const std::vector<torch::Tensor>& perms) {
+  auto out = torch::empty_like(codes);
+  auto o = order.accessor<long, 1>();
+  for (long b = 0; b < codes.size(0); ++b) out[b].copy_(codes[b].index_select(0, perms[o[b]]));
+  return out;
+}
+
+struct TrainState {
+  long step = 0, samples = 0;
+  double wall_seconds = 0;
+};
+
+}  // namespace
+
+std::string weights_id(const fs::path& p) {
+  // FNV-1a 64 of the bytes: an id that changes when the weights change.
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw InputError(p.string() + ": cannot read the file");
+  std::uint64_t h = 1469598103934665603ULL;
+  char buf[1 << 16];
+  while (in) {
+    in.read(buf, sizeof buf);
+    for (std::streamsize i = 0; i < in.gcount(); ++i) {
+      h ^= static_cast<unsigned char>(buf[i]);
+      h *= 1099511628211ULL;
+    }
+  }
+  std::ostringstream s;
+  s << std::hex << std::setw(16) << std::setfill('0') << h;
+  return s.str();
+}
+
+SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
+  opt.check();
+  torch::set_num_threads(thread_count());
+  if (opt.device == "cuda" && !torch::cuda::is_available())
+    throw InputError("--device cuda: no CUDA device is available to this LibTorch build; use "
+                     "--device cpu, or build against a CUDA LibTorch");
+  const torch::Device dev(opt.device == "cuda" ? torch::kCUDA : torch::kCPU);
+  const fs::path ckpt_path = opt.out / "checkpoint.pt";
+  const fs::path weights_path = opt.out / "sampler.safetensors";
+  if (opt.resume && !fs::exists(ckpt_path))
+    throw InputError(ckpt_path.string() + ": no checkpoint to resume; drop --resume to start a new run");
+  if (!opt.resume && fs::exists(ckpt_path))
+    throw InputError(ckpt_path.string() + ": a run already exists here; pass --resume to continue "
+                     "it or choose another --out");
+  if (!fs::exists(opt.prior))
+    throw ModelError(opt.prior.string() + ": the prior's weights do not exist; train one with "
+                     "`mapprior train prior --data D --out RUN` (RUN/prior.safetensors)");
+  VQAutoencoder prior = load_prior(opt.prior);
+  prior->to(dev);
+  prior->eval();
+  for (auto& p : prior->parameters()) p.set_requires_grad(false);
+  const PriorConfig& pc = prior->config();
+
+  WindowDataset train(opt.data / "train.mpw");
+  WindowDataset val(opt.data / "val.mpw");
+  for (const WindowDataset* ds : {&train, &val}) {
+    if (ds->classes() != pc.in_channels || ds->height() != pc.image_size || ds->width() != pc.image_size)
+      throw InputError(ds->path().string() + ": windows are " + std::to_string(ds->classes()) + " x " +
+                       std::to_string(ds->height()) + " x " + std::to_string(ds->width()) +
+                       " but the prior takes " + std::to_string(pc.in_channels) + " x " +
+                       std::to_string(pc.image_size) + " x " + std::to_string(pc.image_size));
+    if (ds->size() == 0) throw InputError(ds->path().string() + ": the window file is empty");
+  }
+  ensure_writable_dir(opt.out);
+
+  // Config: the checkpoint's when resuming, else --config or the defaults, sized to the prior.
+  TransformerConfig cfg;
+  cfg.vocab_size = pc.codebook_size;
+  cfg.window = pc.latent_size();
+  std::optional<TransformerConfig> given;
+  if (!opt.config.empty()) {
+    try {
+      auto j = nlohmann::json::parse(read_file(opt.config));
+      if (j.is_object() && !j.contains("vocab_size")) j["vocab_size"] = pc.codebook_size;
+      if (j.is_object() && !j.contains("window")) j["window"] = pc.latent_size();
+      given = TransformerConfig::from_json(j);
+    } catch (const nlohmann::json::exception& e) {
+      throw InputError(opt.config.string() + ": not valid JSON (" + e.what() + ")");
+    } catch (const ModelError& e) {
+      throw InputError(opt.config.string() + ": " + e.what());
+    }
+  }
+  torch::serialize::InputArchive ckpt;
+  if (opt.resume) {
+    try {
+      ckpt.load_from(ckpt_path.string());
+    } catch (const c10::Error& e) {
+      throw ModelError(ckpt_path.string() + ": cannot read the checkpoint (" +
+                       std::string(e.what_without_backtrace()).substr(0, 200) +
+                       "); it is corrupt: start a new run or restore a copy");
+    }
+    c10::IValue v;
+    ckpt.read("config", v);
+    cfg = TransformerConfig::from_json(nlohmann::json::parse(v.toStringRef()));
+    if (given && given->to_json() != cfg.to_json())
+      throw InputError(opt.config.string() + ": differs from the config of the run being resumed (" +
+                       ckpt_path.string() + "); drop --config when resuming");
+  } else if (given) {
+    cfg = *given;
+  }
+  cfg.check();
+  if (cfg.vocab_size != pc.codebook_size || cfg.window != pc.latent_size())
+    throw InputError("the sampler config has vocab_size " + std::to_string(cfg.vocab_size) +
+                     " and window " + std::to_string(cfg.window) + " but the prior " +
+                     opt.prior.string() + " has " + std::to_string(pc.codebook_size) + " codes on a " +
+                     std::to_string(pc.latent_size()) + " grid; drop them from --config");
+  if (cfg.cond_length > 0 || cfg.feature_channels > 0)
+    throw InputError("--mode uncond trains a model without condition tokens or features; set "
+                     "cond_length and feature_channels to 0");
+  if (cfg.orders != 8) throw InputError("the sampler config needs orders = 8 (the dihedral scan orders)");
+
+  torch::manual_seed(opt.seed);
+  TokenTransformer model(cfg);
+  model->to(dev);
+  torch::optim::Adam adam(model->parameters(),
+                          torch::optim::AdamOptions(opt.lr).betas({0.9, 0.95}));
+  at::Generator gen = at::detail::createCPUGenerator(opt.seed);
+  TrainState st;
+  if (opt.resume) {
+    torch::serialize::InputArchive a;
+    ckpt.read("model", a);
+    model->load(a);
+    ckpt.read("opt", a);
+    adam.load(a);
+    auto get = [&](const char* key) {
+      torch::Tensor t;
+      ckpt.read(key, t);
+      return t;
+    };
+    st.step = get("step").item<long>();
+    st.samples = get("samples").item<long>();
+    st.wall_seconds = get("wall_seconds").item<double>();
+    gen.set_state(get("rng"));
+    model->to(dev);
+    log::info() << "resuming " << ckpt_path.string() << " at step " << st.step;
+  }
+
+  const int N = cfg.z_length();
+  std::vector<torch::Tensor> perms;
+  for (int d = 0; d < 8; ++d) perms.push_back(torch::tensor(dihedral_permutation(d, cfg.window)));
+  TokenCache train_codes(train, prior, dev), val_codes(val, prior, dev);
+
+  // The fixed validation batch: evenly spaced windows, untransformed, all 8 orders in turn.
+  std::vector<std::int64_t> val_idx;
+  std::vector<int> val_g;
+  const long nval = std::min<long>(opt.val_batch, static_cast<long>(val.size()) * 8);
+  for (long i = 0; i < nval; ++i) {
+    val_idx.push_back(static_cast<std::int64_t>(i * static_cast<long>(val.size()) / nval));
+    val_g.push_back(0);
+  }
+  auto val_order = torch::arange(nval, torch::kLong).remainder(8);
+  auto val_z = to_scan_order(val_codes.get(val_idx, val_g), val_order, perms);
+  auto validate = [&]() {
+    torch::NoGradGuard ng;
+    model->eval();
+    double sum = 0;
+    for (long b = 0; b < nval; b += 32) {
+      long e = std::min(nval, b + 32);
+      auto z = val_z.slice(0, b, e).to(dev);
+      auto logits = model->forward(z, val_order.slice(0, b, e).to(dev));
+      sum += torch::nn::functional::cross_entropy(logits.reshape({-1, cfg.vocab_size}), z.reshape({-1}),
+                                                  torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kSum))
+                 .item<double>();
+    }
+    model->train();
+    return sum / static_cast<double>(nval * N);
+  };
+
+  std::ofstream metrics(opt.out / "metrics.jsonl", std::ios::app);
+  if (!metrics) throw OutputError((opt.out / "metrics.jsonl").string() + ": cannot open for writing");
+  const auto t0 = Clock::now();
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  const double wall_at_start = st.wall_seconds;
+  const std::string prior_id = weights_id(opt.prior);
+  SamplerTrainResult res;
+
+  auto card = [&]() {
+    nlohmann::json c;
+    c["model"] = "mapprior token transformer (frontier-expansion sampler)";
+    c["mode"] = opt.mode;
+    c["version"] = MAPPRIOR_VERSION;
+    c["prior"] = fs::absolute(opt.prior).lexically_normal().string();
+    c["prior_id"] = prior_id;
+    c["prior_codebook_size"] = pc.codebook_size;
+    c["data"] = fs::absolute(opt.data).lexically_normal().string();
+    c["train_windows"] = train.size();
+    c["step"] = st.step;
+    c["samples"] = st.samples;
+    c["wall_seconds"] = st.wall_seconds;
+    c["device"] = opt.device;
+    c["batch_size"] = opt.batch_size;
+    c["lr"] = opt.lr;
+    c["seed"] = opt.seed;
+    c["val_loss"] = res.val_loss < 0 ? nlohmann::json(nullptr) : nlohmann::json(res.val_loss);
+    return c;
+  };
+  auto save = [&](const char* why) {
+    st.wall_seconds = wall_at_start + since(t0);
+    torch::serialize::OutputArchive root, m, o;
+    model->save(m);
+    adam.save(o);
+    root.write("model", m);
+    root.write("opt", o);
+    root.write("config", c10::IValue(cfg.to_json().dump()));
+    root.write("step", torch::tensor(static_cast<int64_t>(st.step)));
+    root.write("samples", torch::tensor(static_cast<int64_t>(st.samples)));
+    root.write("wall_seconds", torch::tensor(st.wall_seconds, torch::kDouble));
+    root.write("rng", gen.get_state());
+    AtomicFile f(ckpt_path);
+    root.save_to(f.temp_path().string());
+    f.commit();
+    save_sampler(model, weights_path, opt.mode, card());
+    log::debug() << "checkpoint (" << why << ") at step " << st.step;
+  };
+
+  InterruptGuard guard;
+  model->train();
+  const long B = opt.batch_size;
+  Progress bar("training sampler", opt.steps > 0 ? static_cast<std::uint64_t>(opt.steps) : 0, "steps");
+  if (opt.steps > 0) bar.set(static_cast<std::uint64_t>(st.step));
+  auto last_ckpt = Clock::now();
+  double acc = 0;
+  int acc_n = 0;
+  long samples_here = 0;
+  while (true) {
+    if (opt.steps > 0 && st.step >= opt.steps) break;
+    if (opt.minutes > 0 && since(t0) >= opt.minutes * 60) break;
+    if (interrupted()) {
+      res.interrupted = true;
+      break;
+    }
+    auto pick = torch::randint(static_cast<int64_t>(train.size()), {B}, gen, torch::kLong);
+    auto gpix = torch::randint(8, {B}, gen, torch::kLong);
+    auto order = torch::randint(8, {B}, gen, torch::kLong);
+    std::vector<std::int64_t> idx(pick.data_ptr<int64_t>(), pick.data_ptr<int64_t>() + B);
+    std::vector<int> g(gpix.data_ptr<int64_t>(), gpix.data_ptr<int64_t>() + B);
+    auto z = to_scan_order(train_codes.get(idx, g), order, perms).to(dev);
+    auto logits = model->forward(z, order.to(dev));
+    auto loss = torch::nn::functional::cross_entropy(logits.reshape({-1, cfg.vocab_size}), z.reshape({-1}));
+    adam.zero_grad();
+    loss.backward();
+    if (opt.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), opt.grad_clip);
+    adam.step();
+    ++st.step;
+    st.samples += B;
+    samples_here += B;
+    const double l = loss.item<double>();
+    if (res.first_loss < 0) res.first_loss = l;
+    acc += l;
+    ++acc_n;
+    const double sps = samples_here / std::max(1e-9, since(t0));
+    if (st.step % opt.log_every == 0) {
+      res.last_loss = acc / acc_n;
+      metrics << nlohmann::json({{"step", st.step},
+                                 {"time_s", wall_at_start + since(t0)},
+                                 {"loss", res.last_loss},
+                                 {"samples_per_s", sps}})
+                     .dump()
+              << "\n"
+              << std::flush;
+      acc = 0;
+      acc_n = 0;
+    }
+    if (st.step % opt.eval_every == 0) {
+      res.val_loss = validate();
+      metrics << nlohmann::json({{"step", st.step},
+                                 {"time_s", wall_at_start + since(t0)},
+                                 {"val_loss", res.val_loss}})
+                     .dump()
+              << "\n"
+              << std::flush;
+    }
+    std::ostringstream s;
+    s << std::fixed << std::setprecision(3) << "loss " << (acc_n ? acc / acc_n : res.last_loss)
+      << (res.val_loss >= 0 ? ", val " : "");
+    if (res.val_loss >= 0) s << res.val_loss;
+    s << ", " << std::setprecision(1) << sps << " samples/s";
+    bar.set_status(s.str());
+    bar.tick();
+    if (since(last_ckpt) >= opt.checkpoint_minutes * 60) {
+      save("interval");
+      last_ckpt = Clock::now();
+    }
+  }
+  bar.finish();
+  if (acc_n > 0) res.last_loss = acc / acc_n;
+  res.val_loss = validate();
+  save("final");
+  res.step = st.step;
+  res.samples = samples_here;
+  res.seconds = since(t0);
+  res.samples_per_second = samples_here / std::max(1e-9, res.seconds);
+  if (res.interrupted)
+    log::info() << "interrupted at step " << st.step << "; saved " << ckpt_path.string()
+                << " (continue with --resume)";
+  return res;
+}
+
+}  // namespace mapprior

@@ -1,0 +1,317 @@
+#include "mapprior/model/transformer.h"
+
+#include <cmath>
+#include <limits>
+
+#include "mapprior/core/error.h"
+
+namespace mapprior {
+
+namespace {
+const char* kWhere = "sampler config: ";
+
+template <typename T>
+void get(const nlohmann::json& j, const char* key, T& field) {
+  if (!j.contains(key)) return;
+  try {
+    field = j.at(key).get<T>();
+  } catch (const nlohmann::json::exception&) {
+    throw ModelError(std::string(kWhere) + "field '" + key + "' has the wrong type (" +
+                     j.at(key).dump() + ")");
+  }
+}
+}  // namespace
+
+void TransformerConfig::check() const {
+  auto fail = [](const std::string& m) { throw ModelError(kWhere + m); };
+  if (vocab_size < 2) fail("vocab_size must be >= 2 (the prior's codebook size)");
+  if (window < 1) fail("window must be >= 1 (the prior's latent grid side)");
+  if (orders < 1) fail("orders must be >= 1 (8 for the dihedral scan orders)");
+  if ((cond_vocab_size > 0) != (cond_length > 0) || cond_vocab_size < 0 || cond_length < 0)
+    fail("cond_vocab_size and cond_length must both be 0 (unconditional) or both > 0");
+  if (feature_channels < 0 || feature_embd < 0 || (feature_channels > 0) != (feature_embd > 0))
+    fail("feature_channels and feature_embd must both be 0 (no features) or both > 0");
+  if (n_layer < 1) fail("n_layer must be >= 1");
+  if (n_head < 1 || n_embd < 1 || n_embd % n_head != 0)
+    fail("n_embd (" + std::to_string(n_embd) + ") must be a positive multiple of n_head (" +
+         std::to_string(n_head) + ")");
+  if (feature_embd >= n_embd)
+    fail("feature_embd must be smaller than n_embd (the rest embeds the token)");
+  if (!(dropout >= 0 && dropout < 1)) fail("dropout must be in [0, 1)");
+}
+
+nlohmann::json TransformerConfig::to_json() const {
+  return {{"vocab_size", vocab_size},       {"window", window},
+          {"orders", orders},               {"cond_vocab_size", cond_vocab_size},
+          {"cond_length", cond_length},     {"feature_channels", feature_channels},
+          {"feature_embd", feature_embd},   {"n_layer", n_layer},
+          {"n_head", n_head},               {"n_embd", n_embd},
+          {"dropout", dropout}};
+}
+
+TransformerConfig TransformerConfig::from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw ModelError(std::string(kWhere) + "expected a JSON object");
+  TransformerConfig c;
+  const nlohmann::json known = c.to_json();
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (!known.contains(it.key()))
+      throw ModelError(std::string(kWhere) + "unknown field '" + it.key() + "'");
+  get(j, "vocab_size", c.vocab_size);
+  get(j, "window", c.window);
+  get(j, "orders", c.orders);
+  get(j, "cond_vocab_size", c.cond_vocab_size);
+  get(j, "cond_length", c.cond_length);
+  get(j, "feature_channels", c.feature_channels);
+  get(j, "feature_embd", c.feature_embd);
+  get(j, "n_layer", c.n_layer);
+  get(j, "n_head", c.n_head);
+  get(j, "n_embd", c.n_embd);
+  get(j, "dropout", c.dropout);
+  return c;
+}
+
+TransformerConfig TransformerConfig::tiny() {
+  TransformerConfig c;
+  c.vocab_size = 16;
+  c.window = 4;
+  c.n_layer = 2;
+  c.n_head = 2;
+  c.n_embd = 32;
+  c.dropout = 0.0f;
+  return c;
+}
+
+CausalSelfAttentionImpl::CausalSelfAttentionImpl(const TransformerConfig& cfg)
+    : n_head_(cfg.n_head) {
+  qkv_ = register_module("qkv", torch::nn::Linear(cfg.n_embd, 3 * cfg.n_embd));
+  proj_ = register_module("proj", torch::nn::Linear(cfg.n_embd, cfg.n_embd));
+  attn_drop_ = register_module("attn_drop", torch::nn::Dropout(cfg.dropout));
+  resid_drop_ = register_module("resid_drop", torch::nn::Dropout(cfg.dropout));
+}
+
+torch::Tensor CausalSelfAttentionImpl::forward(const torch::Tensor& x, torch::Tensor* k_cache,
+                                               torch::Tensor* v_cache) {
+  const auto B = x.size(0), n = x.size(1), C = x.size(2);
+  const auto hd = C / n_head_;
+  auto qkv = qkv_(x).chunk(3, -1);
+  auto heads = [&](const torch::Tensor& t) { return t.view({B, n, n_head_, hd}).transpose(1, 2); };
+  auto q = heads(qkv[0]), k = heads(qkv[1]), v = heads(qkv[2]);
+  if (k_cache) {
+    if (k_cache->defined()) {
+      k = torch::cat({*k_cache, k}, 2);
+      v = torch::cat({*v_cache, v}, 2);
+    }
+    *k_cache = k;
+    *v_cache = v;
+  }
+  const auto T = k.size(2), past = T - n;
+  auto att = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(hd)));
+  if (n > 1) {
+    // New position i (absolute past + i) sees keys j <= past + i.
+    auto mask = torch::ones({n, T}, torch::TensorOptions().dtype(torch::kBool).device(x.device()))
+                    .triu(past + 1);
+    att = att.masked_fill(mask, -std::numeric_limits<float>::infinity());
+  }
+  att = attn_drop_(torch::softmax(att, -1));
+  auto y = torch::matmul(att, v).transpose(1, 2).contiguous().view({B, n, C});
+  return resid_drop_(proj_(y));
+}
+
+TransformerBlockImpl::TransformerBlockImpl(const TransformerConfig& cfg) {
+  ln1_ = register_module("ln1", torch::nn::LayerNorm(torch::nn::LayerNormOptions({cfg.n_embd})));
+  attn_ = register_module("attn", CausalSelfAttention(cfg));
+  ln2_ = register_module("ln2", torch::nn::LayerNorm(torch::nn::LayerNormOptions({cfg.n_embd})));
+  fc_ = register_module("fc", torch::nn::Linear(cfg.n_embd, 4 * cfg.n_embd));
+  fc_proj_ = register_module("fc_proj", torch::nn::Linear(4 * cfg.n_embd, cfg.n_embd));
+  drop_ = register_module("drop", torch::nn::Dropout(cfg.dropout));
+}
+
+torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, torch::Tensor* k_cache,
+                                            torch::Tensor* v_cache) {
+  auto h = x + attn_(ln1_(x), k_cache, v_cache);
+  return h + drop_(fc_proj_(torch::gelu(fc_(ln2_(h)))));
+}
+
+TokenTransformerImpl::TokenTransformerImpl(const TransformerConfig& cfg) : cfg_(cfg) {
+  cfg_.check();
+  const int tok_width = cfg.n_embd - cfg.feature_embd;
+  tok_emb_ = register_module("tok_emb", torch::nn::Embedding(cfg.vocab_size + cfg.orders, tok_width));
+  if (cfg.cond_length > 0)
+    cond_emb_ = register_module("cond_emb", torch::nn::Embedding(cfg.cond_vocab_size, tok_width));
+  pos_emb_ = register_module("pos_emb", torch::nn::Embedding(cfg.sequence_length(), cfg.n_embd));
+  seg_emb_ = register_module("seg_emb", torch::nn::Embedding(2, cfg.n_embd));
+  if (cfg.feature_channels > 0)
+    feat_proj_ = register_module("feat_proj", torch::nn::Linear(cfg.feature_channels, cfg.feature_embd));
+  drop_ = register_module("drop", torch::nn::Dropout(cfg.dropout));
+  blocks_ = register_module("blocks", torch::nn::ModuleList());
+  for (int i = 0; i < cfg.n_layer; ++i) blocks_->push_back(TransformerBlock(cfg));
+  ln_f_ = register_module("ln_f", torch::nn::LayerNorm(torch::nn::LayerNormOptions({cfg.n_embd})));
+  head_ = register_module("head", torch::nn::Linear(torch::nn::LinearOptions(cfg.n_embd, cfg.vocab_size).bias(false)));
+  // GPT-2 initialisation: small normal weights, zero biases.
+  torch::NoGradGuard ng;
+  for (auto& p : named_parameters()) {
+    if (p.key().find("ln") != std::string::npos) continue;  // LayerNorms keep (1, 0)
+    if (p.key().size() >= 4 && p.key().compare(p.key().size() - 4, 4, "bias") == 0)
+      p.value().zero_();
+    else
+      p.value().normal_(0.0, 0.02);
+  }
+}
+
+void TokenTransformerImpl::check_inputs(long batch, const torch::Tensor& cond,
+                                        const torch::Tensor& features) const {
+  if (cfg_.cond_length > 0) {
+    if (!cond.defined() || cond.dim() != 2 || cond.size(0) != batch || cond.size(1) != cfg_.cond_length)
+      throw ModelError("sampler: this model needs condition tokens [B, " +
+                       std::to_string(cfg_.cond_length) + "]");
+  } else if (cond.defined()) {
+    throw ModelError("sampler: condition tokens given to an unconditional model");
+  }
+  if (cfg_.feature_channels > 0) {
+    if (!features.defined() || features.dim() != 4 || features.size(0) != batch ||
+        features.size(1) != cfg_.feature_channels || features.size(2) != cfg_.window ||
+        features.size(3) != cfg_.window)
+      throw ModelError("sampler: this model needs features [B, " +
+                       std::to_string(cfg_.feature_channels) + ", " + std::to_string(cfg_.window) +
+                       ", " + std::to_string(cfg_.window) + "]");
+  } else if (features.defined()) {
+    throw ModelError("sampler: features given to a model without feature channels");
+  }
+}
+
+torch::Tensor TokenTransformerImpl::embed_z(const torch::Tensor& inputs, long p0,
+                                            const torch::Tensor& features) {
+  const long B = inputs.size(0), n = inputs.size(1);
+  auto x = tok_emb_(inputs);  // [B, n, tok_width]
+  if (cfg_.feature_channels > 0) {
+    // The input at z position p predicts cell p (scan order, row-major in the given grid).
+    auto f = features.flatten(2).transpose(1, 2).slice(1, p0, p0 + n);  // [B, n, F]
+    x = torch::cat({x, feat_proj_(f.to(x.dtype()))}, -1);
+  }
+  auto pos = torch::arange(cfg_.cond_length + p0, cfg_.cond_length + p0 + n,
+                           torch::TensorOptions().dtype(torch::kLong).device(inputs.device()));
+  auto seg = torch::zeros({1}, pos.options());
+  (void)B;
+  return x + pos_emb_(pos).unsqueeze(0) + seg_emb_(seg).unsqueeze(0);
+}
+
+torch::Tensor TokenTransformerImpl::embed_cond(const torch::Tensor& cond) {
+  const long B = cond.size(0), L = cond.size(1);
+  auto x = cond_emb_(cond);
+  if (cfg_.feature_channels > 0) x = torch::cat({x, x.new_zeros({B, L, cfg_.feature_embd})}, -1);
+  auto pos = torch::arange(0, L, torch::TensorOptions().dtype(torch::kLong).device(cond.device()));
+  auto seg = torch::ones({1}, pos.options());
+  return x + pos_emb_(pos).unsqueeze(0) + seg_emb_(seg).unsqueeze(0);
+}
+
+torch::Tensor TokenTransformerImpl::run(torch::Tensor x, KVCache* cache) {
+  x = drop_(x);
+  if (cache && cache->k.empty()) {
+    cache->k.resize(blocks_->size());
+    cache->v.resize(blocks_->size());
+  }
+  for (std::size_t i = 0; i < blocks_->size(); ++i) {
+    auto block = blocks_[i]->as<TransformerBlock>();
+    x = block->forward(x, cache ? &cache->k[i] : nullptr, cache ? &cache->v[i] : nullptr);
+  }
+  return head_(ln_f_(x));
+}
+
+torch::Tensor TokenTransformerImpl::forward(const torch::Tensor& z, const torch::Tensor& order,
+                                            const torch::Tensor& cond,
+                                            const torch::Tensor& features) {
+  const long B = z.size(0), N = z.size(1);
+  if (z.dim() != 2 || N < 1 || N > cfg_.z_length())
+    throw ModelError("sampler: z must be [B, N] with 1 <= N <= " + std::to_string(cfg_.z_length()));
+  check_inputs(B, cond, features);
+  auto start_tok = (order.to(torch::kLong) + cfg_.vocab_size).view({B, 1});
+  auto inputs = torch::cat({start_tok, z.slice(1, 0, N - 1).to(torch::kLong)}, 1);
+  auto x = embed_z(inputs, 0, features);
+  if (cfg_.cond_length > 0) x = torch::cat({embed_cond(cond.to(torch::kLong)), x}, 1);
+  auto logits = run(x, nullptr);
+  return logits.slice(1, logits.size(1) - N, logits.size(1));
+}
+
+torch::Tensor TokenTransformerImpl::start(KVCache& cache, const torch::Tensor& order,
+                                          const torch::Tensor& cond,
+                                          const torch::Tensor& features) {
+  const long B = order.size(0);
+  check_inputs(B, cond, features);
+  cache.clear();
+  cache.features = features;
+  auto start_tok = (order.to(torch::kLong) + cfg_.vocab_size).view({B, 1});
+  auto x = embed_z(start_tok, 0, features);
+  if (cfg_.cond_length > 0) x = torch::cat({embed_cond(cond.to(torch::kLong)), x}, 1);
+  cache.cond_length = cfg_.cond_length;
+  cache.fed = x.size(1);
+  auto logits = run(x, &cache);
+  return logits.select(1, logits.size(1) - 1);
+}
+
+torch::Tensor TokenTransformerImpl::extend(KVCache& cache, const torch::Tensor& tokens, long t) {
+  const long n = tokens.size(1);
+  if (cache.k.empty()) throw ModelError("sampler: extend() before start()");
+  if (cache.fed != cache.cond_length + 1 + t)
+    throw ModelError("sampler: z position " + std::to_string(t) + " fed out of order (" +
+                     std::to_string(cache.fed - cache.cond_length - 1) + " fed so far)");
+  if (t + n > cfg_.z_length() - 1)
+    throw ModelError("sampler: feeding z_" + std::to_string(t + n - 1) +
+                     " would predict past the window's last token");
+  auto x = embed_z(tokens.to(torch::kLong), t + 1, cache.features);
+  cache.fed += n;
+  return run(x, &cache);
+}
+
+torch::Tensor TokenTransformerImpl::step(KVCache& cache, const torch::Tensor& token, long t) {
+  return extend(cache, token.view({-1, 1}), t).select(1, 0);
+}
+
+}  // namespace mapprior
+
+#include "mapprior/model/checkpoint.h"
+
+namespace mapprior {
+
+void save_sampler(TokenTransformer& model, const std::filesystem::path& path,
+                  const std::string& mode, const nlohmann::json& card, StorageDtype dtype) {
+  SafeTensors st;
+  st.tensors = module_tensors(*model);
+  st.metadata[kKindKey] = "sampler";
+  st.metadata["mapprior_mode"] = mode;
+  st.metadata[kConfigKey] = model->config().to_json().dump();
+  st.metadata[kCardKey] = card.dump();
+  st.metadata["format"] = "pt";
+  write_safetensors(st, path, dtype);
+}
+
+TokenTransformer load_sampler(const std::filesystem::path& path, std::string* mode) {
+  SafeTensors st = read_safetensors(path);
+  auto kind = st.metadata.find(kKindKey);
+  if (kind == st.metadata.end() || kind->second != "sampler")
+    throw ModelError(path.string() + ": this is " +
+                     (kind == st.metadata.end() ? std::string("not a mapprior model")
+                                                : "a '" + kind->second + "' model") +
+                     ", not a sampler; pass a sampler .safetensors (from `mapprior train sampler`)");
+  auto cfg_text = st.metadata.find(kConfigKey);
+  if (cfg_text == st.metadata.end())
+    throw ModelError(path.string() + ": no '" + std::string(kConfigKey) + "' in the metadata; re-export it");
+  TransformerConfig cfg;
+  try {
+    cfg = TransformerConfig::from_json(nlohmann::json::parse(cfg_text->second));
+    cfg.check();
+  } catch (const nlohmann::json::exception& e) {
+    throw ModelError(path.string() + ": the stored sampler config is not valid JSON (" + e.what() + ")");
+  } catch (const ModelError& e) {
+    throw ModelError(path.string() + ": " + e.what());
+  }
+  if (mode) {
+    auto m = st.metadata.find("mapprior_mode");
+    *mode = m == st.metadata.end() ? "" : m->second;
+  }
+  TokenTransformer model(cfg);
+  load_module_tensors(*model, st.tensors, path.string());
+  model->eval();
+  return model;
+}
+
+}  // namespace mapprior
