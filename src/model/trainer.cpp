@@ -288,6 +288,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
   int acc_n = 0, restarted = 0;
   long samples_here = 0;
   std::string iou_text;
+  double ema_loss = -1;  // smoothed loss for the progress line
 
   while (true) {
     if (opt.steps > 0 && st.step >= opt.steps) break;
@@ -335,7 +336,9 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     if (cfg.restart_every > 0 && st.step % cfg.restart_every == 0)
       restarted += model->quantizer->restart_dead_codes(out.z_e, gen);
 
-    acc_loss += loss.item<double>();
+    const double loss_now = loss.item<double>();
+    ema_loss = st.step == 1 || ema_loss < 0 ? loss_now : 0.95 * ema_loss + 0.05 * loss_now;
+    acc_loss += loss_now;
     acc_rec += rec.item<double>();
     acc_vq += out.vq_loss.item<double>();
     if (gan_on) {
@@ -383,7 +386,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     }
     {
       std::ostringstream s;
-      s << std::fixed << std::setprecision(3) << "loss " << res.last_loss << ", "
+      s << std::fixed << std::setprecision(3) << "loss " << ema_loss << ", "
         << std::setprecision(1) << sps << " samples/s" << (gan_on ? ", gan" : "") << ", "
         << iou_text;
       bar.set_status(s.str());

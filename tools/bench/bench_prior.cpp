@@ -12,6 +12,7 @@
 #include "mapprior/core/atomic_file.h"
 #include "mapprior/core/error.h"
 #include "mapprior/model/discriminator.h"
+#include "mapprior/model/omp_env.h"
 #include "mapprior/model/vq_autoencoder.h"
 
 using namespace mapprior;
@@ -43,6 +44,7 @@ double seconds_since(Clock::time_point t) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  reexec_with_passive_omp_wait();  // see omp_env.h; export OMP_WAIT_POLICY=ACTIVE to compare
   int threads = 2;
   double budget = 10;
   bool json = false;
@@ -87,7 +89,7 @@ int main(int argc, char** argv) {
     for (int batch : {1, 16}) {
       auto x = synthetic(batch, cfg.image_size, gen);
       torch::NoGradGuard ng;
-      prior->decode_indices(prior->encode(x));  // warm-up
+      for (int w = 0; w < 2; ++w) prior->decode_indices(prior->encode(x));  // warm-up
       long windows = 0;
       auto t = Clock::now();
       while (seconds_since(t) < budget / 4) {
@@ -107,9 +109,11 @@ int main(int argc, char** argv) {
     for (bool gan : {false, true}) {
       long samples = 0;
       Clock::time_point t = Clock::now();
-      for (int it = 0; it == 0 || seconds_since(t) < budget / 4; ++it) {
-        if (it == 1) {
-          t = Clock::now();  // the first step is warm-up
+      // The first steps are warm-up (oneDNN primitive creation, optimizer state allocation).
+      const int warmup = 3;
+      for (int it = 0; it < warmup || seconds_since(t) < budget / 4; ++it) {
+        if (it == warmup) {
+          t = Clock::now();
           samples = 0;
         }
         auto out = prior->forward(x);

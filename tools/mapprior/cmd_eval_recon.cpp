@@ -14,6 +14,7 @@
 #include "mapprior/io/png.h"
 #ifdef MAPPRIOR_HAVE_MODEL
 #include "mapprior/model/checkpoint.h"
+#include "mapprior/model/omp_env.h"
 #endif
 
 namespace mapprior::cli {
@@ -188,6 +189,7 @@ void register_eval_recon(CLI::App& eval, Registry& reg) {
   cmd->add_flag("--json", a->json, "Print a JSON object");
   reg.push_back({cmd, [a]() -> int {
 #ifdef MAPPRIOR_HAVE_MODEL
+                   reexec_with_passive_omp_wait();  // see omp_env.h
                    return run_recon(*a);
 #else
                    throw ModelError("this mapprior was built without LibTorch; rebuild with it "

@@ -7,6 +7,7 @@
 #include "mapprior/core/error.h"
 #include "mapprior/core/log.h"
 #ifdef MAPPRIOR_HAVE_MODEL
+#include "mapprior/model/omp_env.h"
 #include "mapprior/model/trainer.h"
 #endif
 
@@ -53,6 +54,7 @@ void register_train_prior(CLI::App& train, Registry& reg) {
   cmd->add_option("--val-batch", o->val_batch, "Windows in the fixed validation batch")
       ->capture_default_str();
   reg.push_back({cmd, [o, data, out, config] {
+                   reexec_with_passive_omp_wait();  // 3-4x faster on busy cores (omp_env.h)
                    o->data = *data;
                    o->out = *out;
                    o->config = *config;
@@ -78,6 +80,7 @@ void register_train(CLI::App& app, Registry& reg) {
   auto* train = app.add_subcommand("train", "Train models (the map prior)");
   train->require_subcommand(1);
   register_train_prior(*train, reg);
+  register_train_sampler(*train, reg);
 }
 
 }  // namespace mapprior::cli

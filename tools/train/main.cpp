@@ -13,6 +13,7 @@
 #include "mapprior/core/error.h"
 #include "mapprior/core/log.h"
 #include "mapprior/core/threads.h"
+#include "mapprior/model/omp_env.h"
 #include "mapprior/model/trainer.h"
 
 namespace {
@@ -24,6 +25,7 @@ const char* kUsage =
 
 int main(int argc, char** argv) {
   using namespace mapprior;
+  reexec_with_passive_omp_wait();  // before any work: see omp_env.h
   PriorTrainOptions opt;
   int threads = 0;
   bool verbose = false, quiet = false;

@@ -1,0 +1,246 @@
+// The frontier-expansion sampler on a tiny random prior and transformer: dihedral scan orders on
+// hand-made masks, strips, known tokens kept, every strip token sampled, determinism, and a
+// decoded raster whose size and georeference follow the route.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "mapprior/core/error.h"
+#include "mapprior/core/procedural_route.h"
+#include "mapprior/model/frontier_sampler.h"
+
+using namespace mapprior;
+
+namespace {
+
+FrontierSampler tiny_sampler(int seed = 1) {
+  torch::manual_seed(seed);
+  VQAutoencoder prior(PriorConfig::tiny());  // 32 px windows, 8 x 8 tokens of 4 px (2 m)
+  auto cfg = TransformerConfig::tiny();
+  cfg.window = 8;
+  TokenTransformer gpt(cfg);
+  return FrontierSampler(prior, gpt);
+}
+
+std::vector<std::uint8_t> mask(int n, const std::function<bool(int, int)>& f) {
+  std::vector<std::uint8_t> m(static_cast<std::size_t>(n) * n);
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < n; ++c) m[static_cast<std::size_t>(r) * n + c] = f(r, c);
+  return m;
+}
+
+std::vector<std::uint8_t> in_scan_order(const std::vector<std::uint8_t>& m, int d, int n) {
+  std::vector<std::uint8_t> s(m.size());
+  auto perm = dihedral_permutation(d, n);
+  for (std::size_t i = 0; i < m.size(); ++i) s[i] = m[perm[i]];
+  return s;
+}
+
+}  // namespace
+
+TEST(Dihedral, EightDistinctBijections) {
+  std::set<std::vector<std::int64_t>> seen;
+  for (int d = 0; d < 8; ++d) {
+    auto p = dihedral_permutation(d, 3);
+    auto sorted = p;
+    std::sort(sorted.begin(), sorted.end());
+    for (int i = 0; i < 9; ++i) EXPECT_EQ(sorted[i], i);
+    seen.insert(p);
+  }
+  EXPECT_EQ(seen.size(), 8u);
+  // By hand on 3 x 3 (cells 0..8 row-major): identity, transpose, 180 degrees.
+  EXPECT_EQ(dihedral_permutation(0, 3), (std::vector<std::int64_t>{0, 1, 2, 3, 4, 5, 6, 7, 8}));
+  EXPECT_EQ(dihedral_permutation(4, 3), (std::vector<std::int64_t>{0, 3, 6, 1, 4, 7, 2, 5, 8}));
+  EXPECT_EQ(dihedral_permutation(2, 3), (std::vector<std::int64_t>{8, 7, 6, 5, 4, 3, 2, 1, 0}));
+}
+
+TEST(Dihedral, UnknownBeforeKnownPairsByHand) {
+  EXPECT_EQ(unknown_before_known({0, 1, 0, 1}), 3);  // 0 before 1; 0 and 2 before 3
+  EXPECT_EQ(unknown_before_known({1, 1, 0, 0}), 0);
+  EXPECT_EQ(unknown_before_known({0, 0, 0, 1}), 3);
+}
+
+TEST(Dihedral, BestTransformReadsKnownTokensFirst) {
+  const int n = 12;
+  long cost = -1;
+  // Known rows at the top: the identity already reads them first.
+  EXPECT_EQ(best_dihedral(mask(n, [](int r, int) { return r < 4; }), n, &cost), 0);
+  EXPECT_EQ(cost, 0);
+  // Known columns on the left: a transform that turns them into the first rows.
+  auto left = mask(n, [](int, int c) { return c < 3; });
+  int d = best_dihedral(left, n, &cost);
+  EXPECT_EQ(cost, 0);
+  EXPECT_TRUE(d == 3 || d == 4) << d;
+  auto s = in_scan_order(left, d, n);
+  for (int i = 0; i < 36; ++i) EXPECT_TRUE(s[i]);
+  for (int i = 36; i < n * n; ++i) EXPECT_FALSE(s[i]);
+  // Known rows at the bottom: a vertical flip (or 180 degrees); the identity would cost
+  // 8 * 12 unknowns before each of 48 known tokens.
+  auto bottom = mask(n, [](int r, int) { return r >= 8; });
+  EXPECT_EQ(unknown_before_known(bottom), 96L * 48);
+  d = best_dihedral(bottom, n, &cost);
+  EXPECT_EQ(cost, 0);
+  EXPECT_TRUE(d == 2 || d == 7) << d;
+  // An L of known tokens (top rows and right columns): the best order costs less than any other.
+  auto ell = mask(n, [](int r, int c) { return r < 2 || c >= 10; });
+  d = best_dihedral(ell, n, &cost);
+  for (int e = 0; e < 8; ++e) EXPECT_LE(cost, unknown_before_known(in_scan_order(ell, e, n)));
+  // Nothing known: every order costs 0 and the identity wins the tie.
+  EXPECT_EQ(best_dihedral(mask(n, [](int, int) { return false; }), n, &cost), 0);
+}
+
+TEST(Strip, TokensWithinHalfTheWidthOfTheRoute) {
+  // 2 m tokens; a route along y = -1 (the centre line of token row 0) from x = 0 to 20.
+  Route r({{0.0, -1.0}, {20.0, -1.0}});
+  TokenStrip s = strip_tokens(r, 4.0, 2.0);
+  // Rows -1, 0, 1 have centres 2 m from the line or closer; row 2 is 4 m away.
+  for (int col = 0; col < 10; ++col)
+    for (int row = -1; row <= 1; ++row) EXPECT_TRUE(s.mask.known(col, row)) << col << " " << row;
+  EXPECT_FALSE(s.mask.known(5, 2));
+  EXPECT_FALSE(s.mask.known(5, -2));
+  // Beyond the ends: col -1 (centre x = -1) is 1 m from the start point, col 11 is 3 m past the end.
+  EXPECT_TRUE(s.mask.known(-1, 0));
+  EXPECT_FALSE(s.mask.known(11, 0));
+  EXPECT_EQ(s.order.size(), s.mask.known_count());
+  // In route order: the first token is at the start.
+  EXPECT_EQ(s.order.front().col, 0);
+  EXPECT_EQ(s.order.front().row, 0);
+}
+
+TEST(Frontier, ChecksModelsMatch) {
+  torch::manual_seed(1);
+  VQAutoencoder prior(PriorConfig::tiny());
+  auto cfg = TransformerConfig::tiny();
+  cfg.window = 8;
+  cfg.vocab_size = 32;  // the prior has 16 codes
+  try {
+    FrontierSampler fs(prior, TokenTransformer(cfg));
+    FAIL() << "no error";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("codebook size (32)"), std::string::npos) << e.what();
+  }
+  cfg.vocab_size = 16;
+  cfg.window = 12;
+  EXPECT_THROW(FrontierSampler(prior, TokenTransformer(cfg)), ModelError);
+}
+
+TEST(Frontier, KnownTokensAreFedNotSampled) {
+  FrontierSampler fs = tiny_sampler();
+  TokenCanvas canvas;
+  const int n = fs.window();
+  // The left three columns of the window at (10, -4) are known.
+  for (int r = 0; r < n; ++r)
+    for (int c = 0; c < 3; ++c) canvas.set(10 + c, -4 + r, (r * 3 + c) % 16);
+  auto before = canvas.window(10, -4, n);
+  auto gen = make_generator(3);
+  long fed = 0;
+  long sampled = fs.sample_window(canvas, 10, -4, std::vector<std::uint8_t>(n * n, 1), {}, gen, &fed);
+  EXPECT_EQ(sampled, n * n - 3 * n);
+  EXPECT_EQ(fed, 3 * n);  // the known columns come first in the chosen order, fed in one run
+  auto after = canvas.window(10, -4, n);
+  for (int i = 0; i < n * n; ++i) {
+    EXPECT_NE(after[i], TokenCanvas::kUnknown);
+    if (before[i] != TokenCanvas::kUnknown) EXPECT_EQ(after[i], before[i]);
+    EXPECT_LT(after[i], 16);
+  }
+  // Nothing needed: nothing sampled.
+  EXPECT_EQ(fs.sample_window(canvas, 10, -4, std::vector<std::uint8_t>(n * n, 1), {}, gen), 0);
+  // Only the top-left cell needed (on a fresh window): the order that reaches it soonest.
+  TokenCanvas c2;
+  std::vector<std::uint8_t> need(n * n, 0);
+  need[0] = 1;
+  EXPECT_EQ(fs.sample_window(c2, 0, 0, need, {}, gen), 1);
+  EXPECT_TRUE(c2.known(0, 0));
+  EXPECT_EQ(c2.known_count(), 1u);
+}
+
+TEST(Frontier, EveryStripTokenIsSampledDeterministically) {
+  FrontierSampler fs = tiny_sampler();
+  CurvyRouteOptions ro;
+  ro.seed = 3;
+  ro.min_radius = 15;
+  ro.min_wavelength = 40;
+  ro.max_wavelength = 120;
+  Route route = curvy_route(120.0, ro);
+  FrontierOptions opt;
+  opt.step = 8.0;  // 4 tokens
+  opt.width = 10.0;
+  opt.seed = 5;
+  TokenCanvas a, b, c;
+  FrontierStats st = fs.sample(route, a, opt);
+  fs.sample(route, b, opt);
+  opt.seed = 6;
+  fs.sample(route, c, opt);
+  TokenStrip strip = strip_tokens(route, opt.width, fs.token_size());
+  for (const auto& t : strip.order) ASSERT_TRUE(a.known(t.col, t.row)) << t.col << " " << t.row;
+  EXPECT_GE(st.sampled, static_cast<long>(strip.order.size()));
+  EXPECT_EQ(static_cast<long>(a.known_count()), st.sampled);
+  EXPECT_GT(st.fed, 0);
+  bool same = true, differs = false;
+  a.for_each_chunk([&](TokenCoord o, const std::vector<std::int32_t>& t) {
+    for (int i = 0; i < static_cast<int>(t.size()); ++i) {
+      std::int64_t col = o.col + i % a.chunk_size(), row = o.row + i / a.chunk_size();
+      same = same && b.get(col, row) == t[i];
+      differs = differs || c.get(col, row) != t[i];
+    }
+  });
+  EXPECT_TRUE(same);
+  EXPECT_EQ(a.known_count(), b.known_count());
+  EXPECT_TRUE(differs);
+  // A strip wider than a window (16 m) is still filled completely (cleanup windows).
+  opt.width = 30.0;
+  TokenCanvas wide;
+  FrontierStats sw = fs.sample(route, wide, opt);
+  for (const auto& t : strip_tokens(route, opt.width, fs.token_size()).order)
+    ASSERT_TRUE(wide.known(t.col, t.row));
+  EXPECT_GT(sw.cleanup_windows, 0);
+}
+
+TEST(Frontier, DecodedRasterFollowsTheRoute) {
+  FrontierSampler fs = tiny_sampler();
+  Route route({{3.0, -5.0}, {43.0, -5.0}, {43.0, 15.0}});  // east 40 m, then north 20 m
+  FrontierOptions opt;
+  opt.step = 8.0;
+  opt.width = 7.0;
+  opt.tile = 8;
+  opt.margin = 2;
+  TokenCanvas canvas;
+  fs.sample(route, canvas, opt);
+  LayoutRaster map = fs.decode(canvas, route, opt);
+  const double t = fs.token_size();  // 2 m
+  // Token centres within 3.5 m of the route: x from 1 to 45 (cols 0..22), y from -7 to 17
+  // (rows -9..3), so the raster spans x 0..46 m and y -8..18 m.
+  EXPECT_DOUBLE_EQ(map.geo.origin_x, 0.0);
+  EXPECT_DOUBLE_EQ(map.geo.origin_y, 18.0);
+  EXPECT_EQ(map.width(), 92);
+  EXPECT_EQ(map.height(), 52);
+  EXPECT_DOUBLE_EQ(map.geo.resolution, kMetersPerPixel);
+  // Pixels on the route are mapped; far corners are nodata.
+  for (double s = 0; s <= route.length(); s += 1.0) {
+    Vec2 p = route.point_at(s);
+    auto px = map.geo.world_to_pixel(p.x(), p.y());
+    int col = std::min(map.width() - 1, static_cast<int>(px.x()));
+    int row = std::min(map.height() - 1, static_cast<int>(px.y()));
+    EXPECT_TRUE(map.is_valid(row, col)) << s;
+  }
+  EXPECT_FALSE(map.is_valid(0, 0));  // north-west: 20 m from the route
+  std::size_t valid = 0;
+  for (auto v : map.valid()) valid += v;
+  TokenStrip strip = strip_tokens(route, opt.width, t);
+  EXPECT_EQ(valid, strip.order.size() * 16);  // 4 x 4 pixels per token
+  // Values are binary and the same canvas decodes to the same bytes.
+  for (auto v : map.data()) ASSERT_TRUE(v == 0 || v == 255);
+  EXPECT_EQ(fs.decode(canvas, route, opt).data(), map.data());
+  // Tiles come one at a time and cover every strip token once.
+  std::set<std::pair<std::int64_t, std::int64_t>> covered;
+  int tiles = 0;
+  fs.decode_tiles(canvas, strip, opt, [&](const DecodedTile& tile) {
+    ++tiles;
+    EXPECT_EQ(tile.layers.size(), static_cast<std::size_t>(kNumClasses) * tile.rows * 4 * tile.cols * 4);
+    for (int r = 0; r < tile.rows; ++r)
+      for (int c = 0; c < tile.cols; ++c)
+        EXPECT_TRUE(covered.insert({tile.col0 + c, tile.row0 + r}).second);
+  });
+  EXPECT_GT(tiles, 1);
+  for (const auto& tk : strip.order) EXPECT_TRUE(covered.count({tk.col, tk.row}));
+}
