@@ -85,9 +85,9 @@ int lines(const fs::path& p) {
 TEST(SamplerTrainer, FewStepsLowerTheLossAndExport) {
   TinyRun s;
   auto o = s.options("a");
-  o.steps = 40;
+  o.steps = 30;
   SamplerTrainResult r = train_sampler(o);
-  EXPECT_EQ(r.step, 40);
+  EXPECT_EQ(r.step, 30);
   EXPECT_LT(r.last_loss, r.first_loss * 0.8) << r.first_loss << " -> " << r.last_loss;
   EXPECT_LT(r.val_loss, std::log(16.0));  // better than uniform over 16 codes
   ASSERT_TRUE(fs::exists(o.out / "sampler.safetensors"));
@@ -98,9 +98,9 @@ TEST(SamplerTrainer, FewStepsLowerTheLossAndExport) {
   EXPECT_EQ(back->config().window, 8);
   auto card = read_safetensors_metadata(o.out / "sampler.safetensors");
   auto c = nlohmann::json::parse(card.at(kCardKey));
-  EXPECT_EQ(c["step"], 40);
+  EXPECT_EQ(c["step"], 30);
   EXPECT_EQ(c["prior_id"], weights_id(s.prior));
-  EXPECT_GE(lines(o.out / "metrics.jsonl"), 40);
+  EXPECT_GE(lines(o.out / "metrics.jsonl"), 30);
 }
 
 TEST(SamplerTrainer, ResumeContinuesAtTheSavedStepAndMatchesOneRun) {

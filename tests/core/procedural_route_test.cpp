@@ -1,0 +1,53 @@
+// Procedural routes: lengths, smoothness bounds, determinism, and length parsing.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "mapprior/core/error.h"
+#include "mapprior/core/procedural_route.h"
+
+using namespace mapprior;
+
+TEST(ProceduralRoute, StraightGoesEast) {
+  Route r = straight_route(500.0);
+  EXPECT_DOUBLE_EQ(r.length(), 500.0);
+  EXPECT_DOUBLE_EQ(r.point_at(250).x(), 250.0);
+  EXPECT_DOUBLE_EQ(r.point_at(250).y(), 0.0);
+  EXPECT_THROW(straight_route(0.0), InputError);
+  EXPECT_THROW(straight_route(-3.0), InputError);
+}
+
+TEST(ProceduralRoute, CurvyIsSmoothBoundedAndSeeded) {
+  CurvyRouteOptions opt;
+  opt.seed = 7;
+  Route a = curvy_route(5000.0, opt), b = curvy_route(5000.0, opt);
+  opt.seed = 8;
+  Route c = curvy_route(5000.0, opt);
+  ASSERT_EQ(a.points().size(), b.points().size());
+  for (std::size_t i = 0; i < a.points().size(); ++i) EXPECT_EQ(a.points()[i], b.points()[i]);
+  EXPECT_GT((a.points().back() - c.points().back()).norm(), 1.0);
+  // Unit-speed integration: the polyline is as long as asked (chords shorten it a hair).
+  EXPECT_NEAR(a.length(), 5000.0, 0.5);
+  EXPECT_EQ(a.points().front(), Vec2(0, 0));
+  // Turning per vertex: |delta heading| <= spacing / min_radius (plus the chord's rounding).
+  const auto& p = a.points();
+  double max_turn = 0;
+  for (std::size_t i = 1; i + 1 < p.size(); ++i) {
+    Vec2 u = p[i] - p[i - 1], v = p[i + 1] - p[i];
+    double turn = std::abs(std::atan2(u.x() * v.y() - u.y() * v.x(), u.dot(v)));
+    double spacing = (u.norm() + v.norm()) / 2;
+    max_turn = std::max(max_turn, turn / spacing);
+  }
+  EXPECT_LE(max_turn, 1.0 / opt.min_radius * 1.01);
+  EXPECT_GT(max_turn, 0.2 / opt.min_radius);  // it does curve
+  EXPECT_THROW(curvy_route(0.0, opt), InputError);
+}
+
+TEST(ProceduralRoute, ParseLength) {
+  EXPECT_DOUBLE_EQ(parse_length("30km"), 30000.0);
+  EXPECT_DOUBLE_EQ(parse_length("500m"), 500.0);
+  EXPECT_DOUBLE_EQ(parse_length("1.5 km"), 1500.0);
+  EXPECT_DOUBLE_EQ(parse_length("800"), 800.0);
+  for (const char* bad : {"0", "-5km", "km", "", "3 miles", "5km extra", "nan"})
+    EXPECT_THROW(parse_length(bad), InputError) << bad;
+}
