@@ -24,5 +24,7 @@ void register_eval_recon(CLI::App& eval, Registry& reg);  // cmd_eval_recon.cpp
 void register_info(CLI::App& app, Registry& reg);
 void register_train(CLI::App& app, Registry& reg);
 void register_export(CLI::App& app, Registry& reg);
+void register_train_sampler(CLI::App& train, Registry& reg);  // cmd_train_sampler.cpp
+void register_generate(CLI::App& app, Registry& reg);
 
 }  // namespace mapprior::cli

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   cli::register_info(app, reg);
   cli::register_train(app, reg);
   cli::register_export(app, reg);
+  cli::register_generate(app, reg);
 
   try {
     app.parse(argc, argv);

@@ -1,0 +1,230 @@
+// mapprior generate end to end: each bad input named in issue 5 gives its exit code, a message
+// naming the problem and no output; and a 300 m run with tiny models trained for one step (through
+// `mapprior train prior` and `mapprior train sampler`) writes map.tif, route.geojson and run.json,
+// with a byte-identical map.tif for the same seed.
+#include <cstdlib>
+#include <fstream>
+#include <random>
+
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "cli_run.h"
+#include "mapprior/core/classes.h"
+#include "mapprior/core/window_dataset.h"
+
+namespace fs = std::filesystem;
+using mapprior_test::count_entries;
+using mapprior_test::run_cli;
+using mapprior_test::TempDir;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+bool has(const std::string& text, const std::string& part) {
+  return text.find(part) != std::string::npos;
+}
+
+// 32 x 32 road-like windows: a band of drivable area with walkways and a divider.
+void write_dataset(const fs::path& dir) {
+  using namespace mapprior;
+  fs::create_directories(dir);
+  std::mt19937 rng(3);
+  const int size = 32;
+  for (auto [name, n] : {std::pair<const char*, int>{"train.mpw", 16}, {"val.mpw", 8}}) {
+    WindowDatasetWriter w(dir / name, kNumClasses, size, size);
+    for (int i = 0; i < n; ++i) {
+      std::vector<std::uint8_t> v(static_cast<std::size_t>(kNumClasses) * size * size, 0);
+      const bool vertical = rng() % 2;
+      const int centre = 8 + static_cast<int>(rng() % 16);
+      for (int y = 0; y < size; ++y)
+        for (int x = 0; x < size; ++x) {
+          const int d = std::abs((vertical ? x : y) - centre);
+          if (d < 4) v[(0 * size + y) * size + x] = 1;
+          if (d >= 4 && d < 6) v[(2 * static_cast<std::size_t>(size) + y) * size + x] = 1;
+          if (d == 0) v[(5 * static_cast<std::size_t>(size) + y) * size + x] = 1;
+        }
+      w.append(v.data(), {});
+    }
+    w.close();
+  }
+}
+
+void write_prior_config(const fs::path& p, int codes) {
+  std::ofstream(p) << "{\"image_size\":32,\"channels\":[8,16],\"res_blocks\":[1,1],\"groups\":4,"
+                      "\"codebook_size\":"
+                   << codes << ",\"code_dim\":8,\"restart_every\":5,\"disc_channels\":8,"
+                               "\"disc_layers\":2}";
+}
+
+// Tiny models, trained for one step each, shared by the tests of this file.
+struct Models {
+  TempDir dir;
+  fs::path prior, prior32, sampler;
+  std::string error;
+  Models() {
+    write_dataset(dir / "ds");
+    write_prior_config(dir / "prior.json", 16);
+    write_prior_config(dir / "prior32.json", 32);
+    std::ofstream(dir / "sampler.json") << "{\"n_layer\":1,\"n_head\":2,\"n_embd\":32,\"dropout\":0}";
+    const std::string common = " --data " + (dir / "ds").string() + " --steps 1 --batch-size 2 ";
+    auto r = run_cli("train prior --out " + (dir / "p").string() + " --config " +
+                         (dir / "prior.json").string() + common + "--val-batch 2",
+                     dir);
+    if (r.code != 0) error += "train prior: " + r.err;
+    r = run_cli("train prior --out " + (dir / "p32").string() + " --config " +
+                    (dir / "prior32.json").string() + common + "--val-batch 2",
+                dir);
+    if (r.code != 0) error += "train prior (32 codes): " + r.err;
+    prior = dir / "p" / "prior.safetensors";
+    prior32 = dir / "p32" / "prior.safetensors";
+    r = run_cli("train sampler --mode uncond --prior " + prior.string() + " --out " +
+                    (dir / "s").string() + " --config " + (dir / "sampler.json").string() + common +
+                    "--val-batch 8",
+                dir);
+    if (r.code != 0) error += "train sampler: " + r.err;
+    sampler = dir / "s" / "sampler.safetensors";
+  }
+};
+
+Models& models() {
+  static Models m;
+  return m;
+}
+
+std::string model_args() {
+  return " --prior " + models().prior.string() + " --sampler " + models().sampler.string();
+}
+
+}  // namespace
+
+TEST(Generate, ZeroOrNegativeLengthIsAnInputError) {
+  TempDir tmp;
+  for (const char* len : {"0", "0km", "-5km", "abc", "5 parsecs"}) {
+    auto r = run_cli(std::string("generate --length=\"") + len + "\" --route straight --out " +
+                         (tmp / "out").string(),
+                     tmp);
+    EXPECT_EQ(r.code, 3) << len << ": " << r.err;
+    EXPECT_TRUE(has(r.err, "--length")) << r.err;
+    EXPECT_EQ(count_entries(tmp / "out"), 0);
+  }
+}
+
+TEST(Generate, RouteWithOnePointIsAnInputError) {
+  TempDir tmp;
+  std::ofstream(tmp / "one.geojson") << "{\"type\":\"LineString\",\"coordinates\":[[10,20]]}";
+  auto r = run_cli("generate --route " + (tmp / "one.geojson").string() + " --out " +
+                       (tmp / "out").string(),
+                   tmp);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_TRUE(has(r.err, "one.geojson")) << r.err;
+  EXPECT_TRUE(has(r.err, "at least 2")) << r.err;
+  EXPECT_EQ(count_entries(tmp / "out"), 0);
+}
+
+TEST(Generate, GeoJsonWithoutLineStringIsAnInputError) {
+  TempDir tmp;
+  std::ofstream(tmp / "point.geojson") << "{\"type\":\"Point\",\"coordinates\":[10,20]}";
+  auto r = run_cli("generate --route " + (tmp / "point.geojson").string() + " --out " +
+                       (tmp / "out").string(),
+                   tmp);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_TRUE(has(r.err, "point.geojson")) << r.err;
+  EXPECT_TRUE(has(r.err, "LineString")) << r.err;
+  EXPECT_EQ(count_entries(tmp / "out"), 0);
+  // Neither a known route kind nor a file.
+  r = run_cli("generate --route wiggly --out " + (tmp / "out").string(), tmp);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_TRUE(has(r.err, "wiggly")) << r.err;
+}
+
+TEST(Generate, MissingWeightsNameTheFileAndTheCommand) {
+  TempDir tmp;
+  const std::string missing = (tmp / "nope" / "prior.safetensors").string();
+  auto r = run_cli("generate --length 300m --route straight --prior " + missing + " --out " +
+                       (tmp / "out").string(),
+                   tmp);
+  EXPECT_EQ(r.code, 5) << r.err;
+  EXPECT_TRUE(has(r.err, missing)) << r.err;
+  EXPECT_TRUE(has(r.err, "mapprior train prior")) << r.err;
+  EXPECT_EQ(count_entries(tmp / "out"), 0);
+  ASSERT_EQ(models().error, "");
+  const std::string no_sampler = (tmp / "sampler.safetensors").string();
+  r = run_cli("generate --length 300m --route straight --prior " + models().prior.string() +
+                  " --sampler " + no_sampler + " --out " + (tmp / "out").string(),
+              tmp);
+  EXPECT_EQ(r.code, 5) << r.err;
+  EXPECT_TRUE(has(r.err, no_sampler)) << r.err;
+  EXPECT_TRUE(has(r.err, "mapprior train sampler")) << r.err;
+  EXPECT_EQ(count_entries(tmp / "out"), 0);
+}
+
+TEST(Generate, SamplerCodebookMustMatchThePrior) {
+  ASSERT_EQ(models().error, "");
+  TempDir tmp;
+  auto r = run_cli("generate --length 300m --route straight --prior " + models().prior32.string() +
+                       " --sampler " + models().sampler.string() + " --out " +
+                       (tmp / "out").string(),
+                   tmp);
+  EXPECT_EQ(r.code, 5) << r.err;
+  EXPECT_TRUE(has(r.err, "codebook size (16)")) << r.err;
+  EXPECT_TRUE(has(r.err, "(32)")) << r.err;
+  EXPECT_EQ(count_entries(tmp / "out"), 0);
+}
+
+TEST(Generate, ThreeHundredMetresWithTinyModelsIsDeterministic) {
+  ASSERT_EQ(models().error, "");
+  TempDir tmp;
+  const std::string args = " --length 300m --route straight --seed 3 --step 8 --width 12 "
+                           "--unconditional --formats geotiff,png" + model_args() + " --out ";
+  auto a = run_cli("generate" + args + (tmp / "a").string(), tmp);
+  ASSERT_EQ(a.code, 0) << a.err;
+  auto b = run_cli("generate" + args + (tmp / "b").string(), tmp);
+  ASSERT_EQ(b.code, 0) << b.err;
+  for (const char* f : {"map.tif", "route.geojson", "run.json", "overview.png"})
+    EXPECT_TRUE(fs::exists(tmp / "a" / f)) << f;
+  EXPECT_EQ(slurp(tmp / "a" / "map.tif"), slurp(tmp / "b" / "map.tif"));
+
+  // The raster spans the 12 m strip around (0, 0) -> (300, 0) in whole 2 m tokens: token centres
+  // x from -5 to 305 and y from -5 to 5, so x -6..306 m and y -6..6 m at 0.5 m per pixel.
+  GDALAllRegister();
+  GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen((tmp / "a" / "map.tif").c_str(), GA_ReadOnly));
+  ASSERT_NE(ds, nullptr);
+  EXPECT_EQ(ds->GetRasterCount(), 6);
+  EXPECT_EQ(ds->GetRasterXSize(), 624);
+  EXPECT_EQ(ds->GetRasterYSize(), 24);
+  double gt[6];
+  ds->GetGeoTransform(gt);
+  EXPECT_DOUBLE_EQ(gt[0], -6.0);
+  EXPECT_DOUBLE_EQ(gt[1], 0.5);
+  EXPECT_DOUBLE_EQ(gt[3], 6.0);
+  EXPECT_DOUBLE_EQ(gt[5], -0.5);
+  GDALClose(ds);
+
+  auto run = nlohmann::json::parse(slurp(tmp / "a" / "run.json"));
+  EXPECT_EQ(run["seed"], 3);
+  EXPECT_NEAR(run["route"]["length_m"].get<double>(), 300.0, 1e-9);
+  EXPECT_EQ(run["models"]["prior"]["id"].get<std::string>().size(), 16u);
+  EXPECT_EQ(run["models"]["sampler"]["mode"], "uncond");
+  for (const char* k : {"route_s", "load_s", "sampling_s", "decoding_s", "export_s", "total_s"})
+    EXPECT_TRUE(run["timings"].contains(k)) << k;
+  EXPECT_GT(run["sampling"]["sampled_tokens"].get<long>(), 0);
+
+  // A curvy route with a different seed gives a different map.
+  auto c = run_cli("generate --length 300m --route curvy --seed 4 --step 8 --width 12 "
+                   "--unconditional --formats geotiff" + model_args() + " --out " + (tmp / "c").string(),
+                   tmp);
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(slurp(tmp / "c" / "map.tif"), slurp(tmp / "a" / "map.tif"));
+  // Bad sampling options are input errors before anything is written.
+  auto bad = run_cli("generate --length 300m --route straight --top-p 0" + model_args() + " --out " +
+                         (tmp / "bad").string(),
+                     tmp);
+  EXPECT_EQ(bad.code, 3) << bad.err;
+  EXPECT_EQ(count_entries(tmp / "bad"), 0);
+}

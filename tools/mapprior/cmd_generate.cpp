@@ -1,0 +1,242 @@
+// mapprior generate: a perpetual map along a route with the frontier-expansion sampler, then
+// every export. The models live in `model` (LibTorch) and the writers in `io` (GDAL); no library
+// module links both, so this file composes them and holds no algorithm of its own.
+//   mapprior generate --length 30km --route curvy --seed 7 --out DIR
+//   -> DIR/map.tif, overview.png, strips/, flythrough.gif, map.glb, route.geojson, run.json
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <memory>
+#include <sstream>
+
+#include "commands.h"
+#include "mapprior/core/atomic_file.h"
+#include "mapprior/core/error.h"
+#include "mapprior/core/log.h"
+#include "mapprior/core/procedural_route.h"
+#include "mapprior/core/threads.h"
+#include "mapprior/core/version.h"
+#include "mapprior/io/export.h"
+#include "mapprior/io/route_io.h"
+#ifdef MAPPRIOR_HAVE_MODEL
+#include "mapprior/model/checkpoint.h"
+#include "mapprior/model/frontier_sampler.h"
+#include "mapprior/model/sampler_trainer.h"
+#endif
+
+namespace mapprior::cli {
+
+namespace {
+
+struct GenerateArgs {
+  std::string length = "30km";  // with km or m
+  std::string route = "curvy";  // straight | curvy | FILE.geojson | FILE.gpx
+  std::string origin;           // "lat,lon": georeferences the result (transverse Mercator there)
+  std::string prior = (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "prior.safetensors").string();
+  std::string sampler =
+      (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "sampler-uncond.safetensors").string();
+  std::string out;
+  bool unconditional = false;
+  bool json = false;
+  std::vector<std::string> formats = {"geotiff", "png", "gif", "gltf"};
+#ifdef MAPPRIOR_HAVE_MODEL
+  FrontierOptions frontier;
+#endif
+};
+
+// "52.52,13.40" -> a transverse Mercator frame centred there. The false easting keeps CRS
+// coordinates far from degree ranges, so read_route never mistakes metres for lon/lat.
+GeoReference geo_from_origin(const std::string& origin) {
+  GeoReference g;
+  if (origin.empty()) return g;
+  double lat = 0, lon = 0;
+  char comma = 0;
+  std::istringstream in(origin);
+  std::string rest;
+  if (!(in >> lat >> comma >> lon) || comma != ',' || (in >> rest) || !(lat >= -85 && lat <= 85) ||
+      !(lon >= -180 && lon <= 180))
+    throw InputError("--origin '" + origin + "': expected lat,lon in degrees, like 52.52,13.405");
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "+proj=tmerc +lat_0=%.9f +lon_0=%.9f +k=1 +x_0=500000 +y_0=0 +datum=WGS84 "
+                "+units=m +no_defs",
+                lat, lon);
+  g.crs = buf;
+  g.crs_offset = Eigen::Vector2d(500000.0, 0.0);
+  return g;
+}
+
+#ifdef MAPPRIOR_HAVE_MODEL
+void require_model(const std::string& path, const char* what, const char* train) {
+  if (!fs::exists(path))
+    throw ModelError(path + ": the " + std::string(what) + " weights do not exist; train them with `" +
+                     train + "` or pass --" + (std::string(what) == "prior" ? "prior" : "sampler") +
+                     " FILE");
+}
+
+int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t) {
+    return std::chrono::duration<double>(Clock::now() - t).count();
+  };
+  nlohmann::json timings;
+  auto t_all = Clock::now();
+
+  // Inputs first: nothing is written until the route, options and models are known to be good.
+  auto t = Clock::now();
+  a.frontier.check();
+  ExportOptions eo;
+  eo.formats = a.formats;
+  eo.check();
+  if (a.out.empty()) throw InputError("--out: give an output directory");
+  GeoReference geo = geo_from_origin(a.origin);
+  Route route;
+  std::string route_kind = a.route;
+  const bool length_given = length_opt && length_opt->count() > 0;
+  if (a.route == "straight" || a.route == "curvy") {
+    const double len = parse_length(a.length);
+    if (a.route == "straight") {
+      route = straight_route(len);
+    } else {
+      CurvyRouteOptions co;
+      co.seed = a.frontier.seed;
+      route = curvy_route(len, co);
+    }
+  } else {
+    if (!fs::exists(a.route))
+      throw InputError("--route '" + a.route + "': not straight or curvy, and no such file; give "
+                       "straight, curvy, a .geojson LineString or a .gpx track");
+    route = read_route(a.route, geo);
+    if (length_given) {
+      const double len = parse_length(a.length);
+      if (len < route.length()) {
+        Polyline cut;
+        for (std::size_t i = 0; i < route.points().size() && route.arc_lengths()[i] < len; ++i)
+          cut.push_back(route.points()[i]);
+        cut.push_back(route.point_at(len));
+        route = Route(cut, a.route);
+      }
+    }
+    route_kind = "file";
+  }
+  timings["route_s"] = since(t);
+
+  t = Clock::now();
+  require_model(a.prior, "prior", "mapprior train prior --data D --out RUN");
+  require_model(a.sampler, "sampler",
+                "mapprior train sampler --mode uncond --prior P --data D --out RUN");
+  VQAutoencoder prior = load_prior(a.prior);
+  std::string mode;
+  TokenTransformer sampler = load_sampler(a.sampler, &mode);
+  if (mode != "uncond")
+    throw ModelError(a.sampler + ": a '" + mode + "' sampler; generate runs the unconditional "
+                     "sampler (--mode uncond) only so far");
+  FrontierSampler fs(prior, sampler);  // ModelError when the codebooks differ
+  if (!a.unconditional)
+    log::warn() << "route following (sketch guidance) is not built yet; generating "
+                   "unconditionally (pass --unconditional to silence this)";
+  const std::string prior_id = weights_id(a.prior), sampler_id = weights_id(a.sampler);
+  timings["load_s"] = since(t);
+  ensure_writable_dir(a.out);
+  torch::set_num_threads(thread_count());
+
+  t = Clock::now();
+  TokenCanvas canvas;
+  FrontierStats st = fs.sample(route, canvas, a.frontier);
+  timings["sampling_s"] = since(t);
+  t = Clock::now();
+  LayoutRaster map = fs.decode(canvas, route, a.frontier);
+  timings["decoding_s"] = since(t);
+  map.geo.crs = geo.crs;
+  map.geo.crs_offset = geo.crs_offset;
+  // Only deterministic values: the same seed, models and route give byte-identical files.
+  map.metadata["MAPPRIOR_PRIOR_ID"] = prior_id;
+  map.metadata["MAPPRIOR_SAMPLER_ID"] = sampler_id;
+  map.metadata["MAPPRIOR_SEED"] = std::to_string(a.frontier.seed);
+  map.metadata["MAPPRIOR_ROUTE"] = route_kind == "file" ? fs::path(a.route).filename().string() : route_kind;
+  map.metadata["MAPPRIOR_LENGTH_M"] = std::to_string(route.length());
+
+  t = Clock::now();
+  ExportReport rep = export_map(map, &route, a.out, eo);
+  timings["export_s"] = since(t);
+  for (const auto& et : rep.timings) timings["export_" + et.format + "_s"] = et.seconds;
+  timings["total_s"] = since(t_all);
+
+  nlohmann::json run;
+  run["version"] = MAPPRIOR_VERSION;
+  run["seed"] = a.frontier.seed;
+  run["mode"] = "unconditional";
+  run["route"] = {{"kind", route_kind},
+                  {"source", a.route},
+                  {"length_m", route.length()},
+                  {"origin", a.origin.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.origin)}};
+  run["models"] = {{"prior", {{"path", a.prior}, {"id", prior_id}, {"card", read_model_card(a.prior)["card"]}}},
+                   {"sampler", {{"path", a.sampler}, {"id", sampler_id}, {"mode", mode}}}};
+  run["sampling"] = {{"step_m", a.frontier.step},
+                     {"width_m", a.frontier.width},
+                     {"temperature", a.frontier.sampling.temperature},
+                     {"top_k", a.frontier.sampling.top_k},
+                     {"top_p", a.frontier.sampling.top_p},
+                     {"windows", st.windows},
+                     {"cleanup_windows", st.cleanup_windows},
+                     {"sampled_tokens", st.sampled},
+                     {"fed_tokens", st.fed},
+                     {"canvas_chunks", canvas.chunk_count()},
+                     {"canvas_bytes", canvas.memory_bytes()}};
+  run["map"] = {{"width_px", map.width()}, {"height_px", map.height()},
+                {"resolution_m", map.geo.resolution}};
+  run["timings"] = timings;
+  const double km = route.length() / 1000.0;
+  run["km_per_s"] = {{"sampling", km / std::max(1e-9, timings["sampling_s"].get<double>())},
+                     {"decoding", km / std::max(1e-9, timings["decoding_s"].get<double>())},
+                     {"total", km / std::max(1e-9, timings["total_s"].get<double>())}};
+  run["exports"] = rep.to_json();
+  write_file_atomic(fs::path(a.out) / "run.json", run.dump(2) + "\n");
+  log::info() << "generated " << km << " km (" << st.sampled << " tokens, " << st.windows
+              << " windows) in " << timings["total_s"].get<double>() << " s -> " << a.out;
+  if (a.json) std::cout << run.dump(2) << std::endl;
+  return 0;
+}
+#endif
+
+}  // namespace
+
+void register_generate(CLI::App& app, Registry& reg) {
+  auto a = std::make_shared<GenerateArgs>();
+  auto* cmd = app.add_subcommand(
+      "generate",
+      "Generate a perpetual map along a route with the frontier-expansion sampler and export it: "
+      "DIR/map.tif, overview.png, strips/, flythrough.gif, map.glb, route.geojson and run.json");
+  auto* length = cmd->add_option("--length", a->length,
+                                 "Route length with km or m (procedural routes; cuts a file route)");
+  cmd->add_option("--route", a->route, "straight, curvy, or a .geojson LineString / .gpx track");
+  cmd->add_option("--origin", a->origin,
+                  "lat,lon of the route start: georeferences the map (and reads lon/lat routes)");
+  cmd->add_option("--prior", a->prior, "The map prior's .safetensors");
+  cmd->add_option("--sampler", a->sampler, "The sampler's .safetensors");
+  cmd->add_flag("--unconditional", a->unconditional,
+                "Run the pure prior along the route (the paper's mode)");
+  cmd->add_option("--out,-o", a->out, "Output directory (created if missing)")->required();
+  cmd->add_option("--formats", a->formats, "Exports: geotiff, png, gif, gltf, gpkg, geojson")
+      ->delimiter(',');
+  cmd->add_flag("--json", a->json, "Print run.json to stdout");
+#ifdef MAPPRIOR_HAVE_MODEL
+  cmd->add_option("--seed", a->frontier.seed, "Seed of the route (curvy) and the sampling");
+  cmd->add_option("--step", a->frontier.step, "Metres between windows along the route");
+  cmd->add_option("--width", a->frontier.width, "Width of the generated strip in metres");
+  cmd->add_option("--temperature", a->frontier.sampling.temperature, "Sampling temperature");
+  cmd->add_option("--top-k", a->frontier.sampling.top_k, "Keep the k most likely codes (0 = all)");
+  cmd->add_option("--top-p", a->frontier.sampling.top_p, "Nucleus mass (1 = all)");
+  cmd->add_option("--tile", a->frontier.tile, "Decoding tile side in tokens");
+  cmd->add_option("--margin", a->frontier.margin, "Tokens decoded around each tile and discarded");
+  reg.push_back({cmd, [a, length]() { return run_generate(*a, length); }});
+#else
+  (void)length;
+  reg.push_back({cmd, []() -> int {
+                   throw ModelError("this mapprior was built without LibTorch; rebuild with it "
+                                    "(libtorch-dev) to generate");
+                 }});
+#endif
+}
+
+}  // namespace mapprior::cli

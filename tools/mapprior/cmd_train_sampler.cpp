@@ -1,0 +1,69 @@
+// mapprior train sampler: the token transformer on code sequences of the frozen prior.
+//   mapprior train sampler --mode uncond --prior P --data D --out RUN [--minutes M] [--steps N]
+//                          [--resume] [--device cuda] [--seed S]
+#include <memory>
+
+#include "commands.h"
+#include "mapprior/core/error.h"
+#include "mapprior/core/log.h"
+#ifdef MAPPRIOR_HAVE_MODEL
+#include "mapprior/model/sampler_trainer.h"
+#endif
+
+namespace mapprior::cli {
+
+void register_train_sampler(CLI::App& train, Registry& reg) {
+  auto* cmd = train.add_subcommand(
+      "sampler",
+      "Train the token transformer (the frontier-expansion sampler) on code sequences of a frozen "
+      "prior, with the 8-fold dihedral augmentation. Checkpoints go to RUN/checkpoint.pt every few "
+      "minutes, weights to RUN/sampler.safetensors; Ctrl-C saves and exits; --resume continues.");
+#ifdef MAPPRIOR_HAVE_MODEL
+  auto o = std::make_shared<SamplerTrainOptions>();
+  auto prior = std::make_shared<std::string>(), data = std::make_shared<std::string>(),
+       out = std::make_shared<std::string>(), config = std::make_shared<std::string>();
+  cmd->add_option("--mode", o->mode, "uncond (sketch guidance comes later)")
+      ->check(CLI::IsMember({"uncond"}));
+  cmd->add_option("--prior", *prior, "The frozen prior's .safetensors")->required();
+  cmd->add_option("--data", *data, "Dataset directory with train.mpw and val.mpw")->required();
+  cmd->add_option("--out", *out, "Run directory (created)")->required();
+  cmd->add_option("--config", *config,
+                  "Transformer config JSON (default: built-in, sized to the prior; the "
+                  "checkpoint's when resuming)");
+  cmd->add_option("--minutes", o->minutes, "Wall-clock budget of this invocation (0 = none)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--steps", o->steps, "Stop at this global step (0 = none)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--resume", o->resume, "Continue from RUN/checkpoint.pt");
+  cmd->add_option("--device", o->device, "cpu or cuda")->check(CLI::IsMember({"cpu", "cuda"}));
+  cmd->add_option("--seed", o->seed, "Seed of initialisation, batches and augmentation");
+  cmd->add_option("--batch-size", o->batch_size, "Sequences per step")->check(CLI::PositiveNumber);
+  cmd->add_option("--lr", o->lr, "Adam learning rate");
+  cmd->add_option("--grad-clip", o->grad_clip, "Max gradient norm (0 = off)");
+  cmd->add_option("--checkpoint-minutes", o->checkpoint_minutes,
+                  "Minutes between checkpoints (a SIGKILL loses at most this much)");
+  cmd->add_option("--eval-every", o->eval_every, "Steps between validation losses");
+  cmd->add_option("--val-batch", o->val_batch, "Sequences in the fixed validation batch");
+  reg.push_back({cmd, [o, prior, data, out, config] {
+                   o->prior = *prior;
+                   o->data = *data;
+                   o->out = *out;
+                   o->config = *config;
+                   SamplerTrainResult r = train_sampler(*o);
+                   log::info() << "trained to step " << r.step << " (" << r.samples
+                               << " sequences in " << static_cast<long>(r.seconds) << " s, "
+                               << r.samples_per_second << " sequences/s, loss " << r.last_loss
+                               << ", val " << r.val_loss << "); weights: "
+                               << (fs::path(*out) / "sampler.safetensors").string();
+                   if (r.interrupted) throw Interrupted("training interrupted; state saved");
+                   return 0;
+                 }});
+#else
+  reg.push_back({cmd, []() -> int {
+                   throw ModelError("this mapprior was built without LibTorch; install it "
+                                    "(libtorch-dev) and rebuild to train");
+                 }});
+#endif
+}
+
+}  // namespace mapprior::cli
