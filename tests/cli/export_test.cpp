@@ -8,7 +8,7 @@
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 
-#include "mapprior_test/test_paths.h"
+#include "cli_run.h"
 
 namespace fs = std::filesystem;
 using mapprior_test::TempDir;
@@ -48,16 +48,9 @@ void write_route(const fs::path& p, double dx = 0) {
                    << ",5820050],[" << 390140 + dx << ",5820050]]}";
 }
 
-struct CliResult {
-  int code;
-  std::string err;
-};
+using CliResult = mapprior_test::CliRun;
 CliResult run(const std::string& args, const TempDir& tmp) {
-  std::string cmd = mapprior_test::cli() + " " + args + " > " + (tmp / "stdout").string() +
-                    " 2> " + (tmp / "stderr").string();
-  int st = std::system(cmd.c_str());
-  std::ifstream in(tmp / "stderr");
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, std::string(std::istreambuf_iterator<char>(in), {})};
+  return mapprior_test::run_cli(args, tmp);
 }
 
 // Walks GIF blocks (no giflib here): frame count and the delay of every frame, in 1/100 s.

@@ -9,7 +9,7 @@
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
 
-#include "mapprior_test/test_paths.h"
+#include "cli_run.h"
 
 namespace fs = std::filesystem;
 using mapprior_test::kFixtures;
@@ -17,26 +17,9 @@ using mapprior_test::TempDir;
 
 namespace {
 
-struct CliRun {
-  int code;
-  std::string out, err;
-};
-CliRun run(const std::string& args, const TempDir& tmp) {
-  std::string cmd = mapprior_test::cli() + " " + args + " > " + (tmp / "stdout").string() +
-                    " 2> " + (tmp / "stderr").string();
-  int st = std::system(cmd.c_str());
-  std::ifstream o(tmp / "stdout"), e(tmp / "stderr");
-  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1,
-          std::string(std::istreambuf_iterator<char>(o), {}),
-          std::string(std::istreambuf_iterator<char>(e), {})};
-}
-
-int entries(const fs::path& dir) {
-  if (!fs::exists(dir)) return 0;
-  int n = 0;
-  for (auto it = fs::directory_iterator(dir); it != fs::directory_iterator(); ++it) ++n;
-  return n;
-}
+using mapprior_test::CliRun;
+CliRun run(const std::string& args, const TempDir& tmp) { return mapprior_test::run_cli(args, tmp); }
+int entries(const fs::path& dir) { return mapprior_test::count_entries(dir); }
 
 TEST(CliRender, WritesOverviewAndGeoTiff) {
   TempDir tmp;
