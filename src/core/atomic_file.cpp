@@ -1,6 +1,7 @@
 #include "mapprior/core/atomic_file.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -14,6 +15,16 @@
 namespace mapprior {
 
 namespace {
+// The process umask, read once (umask() can only be read by setting it).
+mode_t process_umask() {
+  static const mode_t mask = [] {
+    mode_t m = ::umask(022);
+    ::umask(m);
+    return m;
+  }();
+  return mask;
+}
+
 std::string random_suffix() {
   static thread_local std::mt19937_64 rng{std::random_device{}()};
   std::ostringstream s;
@@ -42,6 +53,8 @@ void AtomicFile::commit() {
                       temp_.string());
   int fd = ::open(temp_.c_str(), O_RDONLY);
   if (fd >= 0) {
+    // Some writers (giflib, mkstemp) create 0600 files; finished outputs get the usual mode.
+    ::fchmod(fd, 0666 & ~process_umask());
     ::fsync(fd);
     ::close(fd);
   }
