@@ -139,3 +139,21 @@ TEST(CliRender, BadOptionValue) {
 }
 
 }  // namespace
+
+namespace {
+TEST(CliRender, GeoTiffWithWrongBandCount) {
+  TempDir tmp;
+  GDALAllRegister();
+  GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create(
+      (tmp / "rgb.tif").c_str(), 64, 64, 3, GDT_Byte, nullptr);
+  ASSERT_NE(ds, nullptr);
+  GDALClose(ds);
+  auto before = fs::file_size(tmp / "rgb.tif");
+  CliRun r = run("render " + (tmp / "rgb.tif").string() + " --out " + (tmp / "o").string(), tmp);
+  EXPECT_EQ(r.code, 3) << r.err;
+  EXPECT_NE(r.err.find("rgb.tif"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("3 bands"), std::string::npos) << r.err;
+  EXPECT_EQ(entries(tmp / "o"), 0);
+  EXPECT_EQ(fs::file_size(tmp / "rgb.tif"), before);  // input untouched
+}
+}  // namespace
