@@ -153,7 +153,7 @@ long FrontierSampler::sample_window(TokenCanvas& canvas, std::int64_t col0, std:
                                     const std::vector<std::uint8_t>& need,
                                     const SamplingOptions& sampling, torch::Generator& gen,
                                     long* fed) {
-  torch::NoGradGuard ng;
+  c10::InferenceMode inference;
   const int n = window_;
   std::vector<std::int32_t> w = canvas.window(col0, row0, n);
   std::vector<std::uint8_t> known(w.size());
@@ -244,7 +244,7 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
                                    const std::function<void(const DecodedTile&)>& sink) {
   opt.check();
   if (strip.order.empty()) return;
-  torch::NoGradGuard ng;
+  c10::InferenceMode inference;
   TokenCoord lo = strip.order[0], hi = strip.order[0];
   for (const auto& c : strip.order) {
     lo = {std::min(lo.col, c.col), std::min(lo.row, c.row)};

@@ -1,5 +1,6 @@
 #include "mapprior/model/sampler_trainer.h"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <iomanip>
@@ -49,33 +50,94 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // Code sequences of (window, pixel transform) pairs, encoded by the frozen prior on first use:
-// the prior is frozen, so a sequence never changes and each is encoded once per run.
+// the prior is frozen, so a sequence never changes and each is encoded once (and saved with the
+// checkpoint, so a resumed run does not encode it again).
 class TokenCache {
  public:
-  TokenCache(const WindowDataset& ds, VQAutoencoder& prior, torch::Device dev)
-      : ds_(ds), prior_(prior), dev_(dev), n_(prior->config().latent_size()) {
+  TokenCache(const WindowDataset& ds, VQAutoencoder& prior, torch::Device dev, int slots)
+      : ds_(ds), prior_(prior), dev_(dev), n_(prior->config().latent_size()), slots_(slots) {
     const int s = prior->config().image_size;
-    for (int g = 0; g < 8; ++g) pixel_perm_[g] = torch::tensor(dihedral_permutation(g, s));
-    codes_.resize(ds.size() * 8 * n_ * n_);
-    have_.assign(ds.size() * 8, 0);
+    for (int g = 0; g < slots; ++g) pixel_perm_[g] = torch::tensor(dihedral_permutation(g, s));
+    codes_.resize(ds.size() * slots_ * n_ * n_);
+    have_.assign(ds.size() * slots_, 0);
   }
 
   // [B, n * n] int64 codes, row-major in the transformed window's own orientation.
   torch::Tensor get(const std::vector<std::int64_t>& window, const std::vector<int>& g) {
     std::vector<std::size_t> missing;
     for (std::size_t b = 0; b < window.size(); ++b)
-      if (!have_[window[b] * 8 + g[b]]) missing.push_back(b);
-    for (std::size_t i = 0; i < missing.size(); i += 16) encode(window, g, missing, i, std::min(missing.size(), i + 16));
+      if (!have_[slot(window[b], g[b])]) missing.push_back(b);
+    const auto t0 = Clock::now();
+    for (std::size_t i = 0; i < missing.size(); i += 16)
+      encode(window, g, missing, i, std::min(missing.size(), i + 16));
+    encode_seconds_ += std::chrono::duration<double>(Clock::now() - t0).count();
     auto out = torch::empty({static_cast<long>(window.size()), n_ * n_}, torch::kLong);
     auto a = out.accessor<long, 2>();
     for (std::size_t b = 0; b < window.size(); ++b) {
-      const std::int16_t* c = codes_.data() + (window[b] * 8 + g[b]) * n_ * n_;
+      const std::int16_t* c = codes_.data() + slot(window[b], g[b]) * n_ * n_;
       for (int i = 0; i < n_ * n_; ++i) a[b][i] = c[i];
     }
     return out;
   }
 
+  double encode_seconds() const { return encode_seconds_; }
+  std::size_t cached() const { return static_cast<std::size_t>(std::count(have_.begin(), have_.end(), 1)); }
+
+  // File: "MPCODES1", u32 slots, u32 tokens per window, u64 windows, 16 bytes prior id, the
+  // have-flags, then the int16 codes.
+  void save(const fs::path& path, const std::string& prior_id) const {
+    AtomicFile f(path);
+    {
+      std::ofstream o(f.temp_path(), std::ios::binary);
+      const std::uint32_t slots = slots_, tokens = n_ * n_;
+      const std::uint64_t windows = ds_.size();
+      o.write("MPCODES1", 8);
+      o.write(reinterpret_cast<const char*>(&slots), 4);
+      o.write(reinterpret_cast<const char*>(&tokens), 4);
+      o.write(reinterpret_cast<const char*>(&windows), 8);
+      o.write(prior_id.data(), 16);
+      o.write(reinterpret_cast<const char*>(have_.data()), static_cast<std::streamsize>(have_.size()));
+      o.write(reinterpret_cast<const char*>(codes_.data()),
+              static_cast<std::streamsize>(codes_.size() * sizeof(std::int16_t)));
+      if (!o) throw OutputError(path.string() + ": cannot write the code cache");
+    }
+    f.commit();
+  }
+  // Loads a cache written for the same windows and prior; anything else is ignored (re-encoded).
+  void load(const fs::path& path, const std::string& prior_id) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return;
+    char magic[8], id[16];
+    std::uint32_t slots = 0, tokens = 0;
+    std::uint64_t windows = 0;
+    in.read(magic, 8);
+    in.read(reinterpret_cast<char*>(&slots), 4);
+    in.read(reinterpret_cast<char*>(&tokens), 4);
+    in.read(reinterpret_cast<char*>(&windows), 8);
+    in.read(id, 16);
+    if (!in || std::string(magic, 8) != "MPCODES1" || slots != static_cast<std::uint32_t>(slots_) ||
+        tokens != static_cast<std::uint32_t>(n_ * n_) || windows != ds_.size() ||
+        std::string(id, 16) != prior_id) {
+      log::info() << path.string() << ": written for other windows or another prior; re-encoding";
+      return;
+    }
+    std::vector<std::uint8_t> have(have_.size());
+    std::vector<std::int16_t> codes(codes_.size());
+    in.read(reinterpret_cast<char*>(have.data()), static_cast<std::streamsize>(have.size()));
+    in.read(reinterpret_cast<char*>(codes.data()), static_cast<std::streamsize>(codes.size() * 2));
+    if (!in) {
+      log::warn() << path.string() << ": truncated; re-encoding";
+      return;
+    }
+    have_.swap(have);
+    codes_.swap(codes);
+    log::info() << path.string() << ": " << cached() << " encoded windows reloaded";
+  }
+
  private:
+  std::size_t slot(std::int64_t window, int g) const {
+    return static_cast<std::size_t>(window) * slots_ + static_cast<std::size_t>(g);
+  }
   void encode(const std::vector<std::int64_t>& window, const std::vector<int>& g,
               const std::vector<std::size_t>& missing, std::size_t from, std::size_t to) {
     torch::NoGradGuard ng;
@@ -86,25 +148,27 @@ class TokenCache {
       const std::size_t b = missing[i];
       auto w = torch::empty({pc.in_channels, S * S});
       ds_.unpack(static_cast<std::uint64_t>(window[b]), w.data_ptr<float>());
-      x[static_cast<long>(i - from)].copy_(w.index_select(1, pixel_perm_[g[b]]).view({pc.in_channels, S, S}));
+      if (g[b] != 0) w = w.index_select(1, pixel_perm_[g[b]]);
+      x[static_cast<long>(i - from)].copy_(w.view({pc.in_channels, S, S}));
     }
     auto idx = prior_->encode(x.to(dev_)).cpu().flatten(1);
     auto a = idx.accessor<long, 2>();
     for (std::size_t i = from; i < to; ++i) {
       const std::size_t b = missing[i];
-      std::int16_t* c = codes_.data() + (window[b] * 8 + g[b]) * n_ * n_;
+      std::int16_t* c = codes_.data() + slot(window[b], g[b]) * n_ * n_;
       for (int j = 0; j < n_ * n_; ++j) c[j] = static_cast<std::int16_t>(a[static_cast<long>(i - from)][j]);
-      have_[window[b] * 8 + g[b]] = 1;
+      have_[slot(window[b], g[b])] = 1;
     }
   }
 
   const WindowDataset& ds_;
   VQAutoencoder& prior_;
   torch::Device dev_;
-  int n_;
+  int n_, slots_;
   torch::Tensor pixel_perm_[8];
   std::vector<std::int16_t> codes_;
   std::vector<std::uint8_t> have_;
+  double encode_seconds_ = 0;
 };
 
 // Reads each sequence in scan order d: seq[b, i] = codes[b, perm_d[i]].
@@ -251,7 +315,10 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   const int N = cfg.z_length();
   std::vector<torch::Tensor> perms;
   for (int d = 0; d < 8; ++d) perms.push_back(torch::tensor(dihedral_permutation(d, cfg.window)));
-  TokenCache train_codes(train, prior, dev), val_codes(val, prior, dev);
+  const std::string prior_id = weights_id(opt.prior);
+  const fs::path codes_path = opt.out / "codes.bin";
+  TokenCache train_codes(train, prior, dev, opt.pixel_augment ? 8 : 1), val_codes(val, prior, dev, 1);
+  if (opt.resume) train_codes.load(codes_path, prior_id);
 
   // The fixed validation batch: evenly spaced windows, untransformed, all 8 orders in turn.
   std::vector<std::int64_t> val_idx;
@@ -284,7 +351,6 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   const auto t0 = Clock::now();
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   const double wall_at_start = st.wall_seconds;
-  const std::string prior_id = weights_id(opt.prior);
   SamplerTrainResult res;
 
   auto card = [&]() {
@@ -322,6 +388,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     AtomicFile f(ckpt_path);
     root.save_to(f.temp_path().string());
     f.commit();
+    train_codes.save(codes_path, prior_id);
     save_sampler(model, weights_path, opt.mode, card());
     log::debug() << "checkpoint (" << why << ") at step " << st.step;
   };
@@ -343,7 +410,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
       break;
     }
     auto pick = torch::randint(static_cast<int64_t>(train.size()), {B}, gen, torch::kLong);
-    auto gpix = torch::randint(8, {B}, gen, torch::kLong);
+    auto gpix = opt.pixel_augment ? torch::randint(8, {B}, gen, torch::kLong) : torch::zeros({B}, torch::kLong);
     auto order = torch::randint(8, {B}, gen, torch::kLong);
     std::vector<std::int64_t> idx(pick.data_ptr<int64_t>(), pick.data_ptr<int64_t>() + B);
     std::vector<int> g(gpix.data_ptr<int64_t>(), gpix.data_ptr<int64_t>() + B);
@@ -367,7 +434,9 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
       metrics << nlohmann::json({{"step", st.step},
                                  {"time_s", wall_at_start + since(t0)},
                                  {"loss", res.last_loss},
-                                 {"samples_per_s", sps}})
+                                 {"samples_per_s", sps},
+                                 {"encode_s", train_codes.encode_seconds()},
+                                 {"cached_windows", train_codes.cached()}})
                      .dump()
               << "\n"
               << std::flush;

@@ -90,21 +90,25 @@ CausalSelfAttentionImpl::CausalSelfAttentionImpl(const TransformerConfig& cfg)
 }
 
 torch::Tensor CausalSelfAttentionImpl::forward(const torch::Tensor& x, torch::Tensor* k_cache,
-                                               torch::Tensor* v_cache) {
+                                               torch::Tensor* v_cache, long past, long capacity) {
   const auto B = x.size(0), n = x.size(1), C = x.size(2);
   const auto hd = C / n_head_;
   auto qkv = qkv_(x).chunk(3, -1);
   auto heads = [&](const torch::Tensor& t) { return t.view({B, n, n_head_, hd}).transpose(1, 2); };
   auto q = heads(qkv[0]), k = heads(qkv[1]), v = heads(qkv[2]);
   if (k_cache) {
-    if (k_cache->defined()) {
-      k = torch::cat({*k_cache, k}, 2);
-      v = torch::cat({*v_cache, v}, 2);
+    if (!k_cache->defined()) {
+      *k_cache = torch::zeros({B, n_head_, capacity, hd}, x.options());
+      *v_cache = torch::zeros({B, n_head_, capacity, hd}, x.options());
     }
-    *k_cache = k;
-    *v_cache = v;
+    k_cache->slice(2, past, past + n).copy_(k);
+    v_cache->slice(2, past, past + n).copy_(v);
+    k = k_cache->slice(2, 0, past + n);
+    v = v_cache->slice(2, 0, past + n);
+  } else {
+    past = 0;
   }
-  const auto T = k.size(2), past = T - n;
+  const auto T = k.size(2);
   auto att = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(hd)));
   if (n > 1) {
     // New position i (absolute past + i) sees keys j <= past + i.
@@ -127,8 +131,8 @@ TransformerBlockImpl::TransformerBlockImpl(const TransformerConfig& cfg) {
 }
 
 torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, torch::Tensor* k_cache,
-                                            torch::Tensor* v_cache) {
-  auto h = x + attn_(ln1_(x), k_cache, v_cache);
+                                            torch::Tensor* v_cache, long past, long capacity) {
+  auto h = x + attn_(ln1_(x), k_cache, v_cache, past, capacity);
   return h + drop_(fc_proj_(torch::gelu(fc_(ln2_(h)))));
 }
 
@@ -212,7 +216,8 @@ torch::Tensor TokenTransformerImpl::run(torch::Tensor x, KVCache* cache) {
   }
   for (std::size_t i = 0; i < blocks_->size(); ++i) {
     auto block = blocks_[i]->as<TransformerBlock>();
-    x = block->forward(x, cache ? &cache->k[i] : nullptr, cache ? &cache->v[i] : nullptr);
+    x = block->forward(x, cache ? &cache->k[i] : nullptr, cache ? &cache->v[i] : nullptr,
+                       cache ? cache->fed : 0, cfg_.sequence_length());
   }
   return head_(ln_f_(x));
 }
@@ -243,8 +248,8 @@ torch::Tensor TokenTransformerImpl::start(KVCache& cache, const torch::Tensor& o
   auto x = embed_z(start_tok, 0, features);
   if (cfg_.cond_length > 0) x = torch::cat({embed_cond(cond.to(torch::kLong)), x}, 1);
   cache.cond_length = cfg_.cond_length;
-  cache.fed = x.size(1);
   auto logits = run(x, &cache);
+  cache.fed = x.size(1);
   return logits.select(1, logits.size(1) - 1);
 }
 
@@ -258,8 +263,9 @@ torch::Tensor TokenTransformerImpl::extend(KVCache& cache, const torch::Tensor& 
     throw ModelError("sampler: feeding z_" + std::to_string(t + n - 1) +
                      " would predict past the window's last token");
   auto x = embed_z(tokens.to(torch::kLong), t + 1, cache.features);
+  auto logits = run(x, &cache);
   cache.fed += n;
-  return run(x, &cache);
+  return logits;
 }
 
 torch::Tensor TokenTransformerImpl::step(KVCache& cache, const torch::Tensor& token, long t) {

@@ -86,6 +86,7 @@ TEST(SamplerTrainer, FewStepsLowerTheLossAndExport) {
   TinyRun s;
   auto o = s.options("a");
   o.steps = 30;
+  o.pixel_augment = true;  // the resume test covers the default
   SamplerTrainResult r = train_sampler(o);
   EXPECT_EQ(r.step, 30);
   EXPECT_LT(r.last_loss, r.first_loss * 0.8) << r.first_loss << " -> " << r.last_loss;
@@ -117,6 +118,7 @@ TEST(SamplerTrainer, ResumeContinuesAtTheSavedStepAndMatchesOneRun) {
   SamplerTrainResult rp = train_sampler(part);
   EXPECT_EQ(rp.step, 12);
   EXPECT_EQ(rp.samples, 7 * 8);  // only the remaining steps ran
+  EXPECT_TRUE(fs::exists(part.out / "codes.bin"));  // encoded windows, reloaded on resume
   // Same seed, same batches, resumed optimizer: the same weights as one uninterrupted run.
   auto a = read_safetensors(whole.out / "sampler.safetensors");
   auto b = read_safetensors(part.out / "sampler.safetensors");

@@ -21,6 +21,7 @@
 #ifdef MAPPRIOR_HAVE_MODEL
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/frontier_sampler.h"
+#include "mapprior/model/omp_env.h"
 #include "mapprior/model/sampler_trainer.h"
 #endif
 
@@ -229,7 +230,10 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--top-p", a->frontier.sampling.top_p, "Nucleus mass (1 = all)");
   cmd->add_option("--tile", a->frontier.tile, "Decoding tile side in tokens");
   cmd->add_option("--margin", a->frontier.margin, "Tokens decoded around each tile and discarded");
-  reg.push_back({cmd, [a, length]() { return run_generate(*a, length); }});
+  reg.push_back({cmd, [a, length]() {
+                   reexec_with_passive_omp_wait();  // see omp_env.h
+                   return run_generate(*a, length);
+                 }});
 #else
   (void)length;
   reg.push_back({cmd, []() -> int {

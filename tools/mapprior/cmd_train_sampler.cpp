@@ -7,6 +7,7 @@
 #include "mapprior/core/error.h"
 #include "mapprior/core/log.h"
 #ifdef MAPPRIOR_HAVE_MODEL
+#include "mapprior/model/omp_env.h"
 #include "mapprior/model/sampler_trainer.h"
 #endif
 
@@ -44,7 +45,10 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
                   "Minutes between checkpoints (a SIGKILL loses at most this much)");
   cmd->add_option("--eval-every", o->eval_every, "Steps between validation losses");
   cmd->add_option("--val-batch", o->val_batch, "Sequences in the fixed validation batch");
+  cmd->add_flag("--pixel-augment", o->pixel_augment,
+                "Also flip/rotate windows in pixel space before encoding (8x more encodings)");
   reg.push_back({cmd, [o, prior, data, out, config] {
+                   reexec_with_passive_omp_wait();  // 3-4x faster on busy cores (omp_env.h)
                    o->prior = *prior;
                    o->data = *data;
                    o->out = *out;

@@ -1,10 +1,12 @@
 #pragma once
 // Training the token transformer on sequences from the frozen prior (DESIGN §3). Each sample is
-// a training window, flipped/rotated in pixel space by a random one of the 8 dihedral transforms
-// (data augmentation), encoded by the prior to its window x window codes, and read in a random
+// a training window (optionally flipped/rotated in pixel space first: pixel_augment), encoded by
+// the prior to its window x window codes, and read in a random
 // one of the 8 dihedral scan orders (the order is the start token; frontier_sampler.h explains
 // why the order acts on grid positions). Loss: cross-entropy over the codebook. Checkpoints,
-// Ctrl-C and --resume follow the prior's trainer (trainer.h).
+// Ctrl-C and --resume follow the prior's trainer (trainer.h). Encoded windows are cached in
+// memory and saved beside the checkpoint (RUN/codes.bin, tied to the prior's id), so a resumed
+// run does not encode them again.
 //
 //   SamplerTrainOptions opt;  opt.prior = "prior.safetensors";  opt.data = "data/ds";
 //   opt.out = "runs/sampler1";  opt.minutes = 60;
@@ -36,6 +38,10 @@ struct SamplerTrainOptions {
   int eval_every = 100;          // steps between the validation loss on the fixed batch
   int val_batch = 64;            // sequences in the fixed validation batch
   int log_every = 10;            // steps between metrics.jsonl lines
+  // Also flip/rotate windows in pixel space before encoding. Off by default: dataset windows are
+  // already rotated and flipped when built, and each pixel transform is one more encoding per
+  // window (the encoder, not the transformer, dominates a CPU step until every window is cached).
+  bool pixel_augment = false;
 
   void check() const;  // throws InputError naming the option and the fix
 };

@@ -27,9 +27,9 @@ torch::Tensor top_k_filter(const torch::Tensor& logits, int k);
 // (stable, so ties keep index order), a code stays when the mass before it is < p; the most
 // likely code always stays.
 torch::Tensor top_p_filter(const torch::Tensor& logits, float p);
-// Temperature, then top-k, then top-p; one code per row by inverse-CDF sampling with one uniform
-// number per row from `gen` (computed on the CPU in double, so results do not depend on the
-// device's reduction order). Returns [B] int64 on the logits' device.
+// Temperature, then top-k, then top-p (the same rules as the filters); one code per row by
+// inverse-CDF sampling with one uniform number per row from `gen`, computed on the CPU in double
+// so results do not depend on a device's reduction order. Returns [B] int64 on the logits' device.
 torch::Tensor sample_logits(const torch::Tensor& logits, const SamplingOptions& opt,
                             torch::Generator& gen);
 

@@ -43,7 +43,8 @@ struct TransformerConfig {
   static TransformerConfig tiny();  // for tests: 16 codes, 4 x 4 window, 2 layers, 32 wide
 };
 
-// Per-layer keys and values of everything fed so far, [B, heads, T, head_dim] each.
+// Per-layer keys and values, preallocated [B, heads, sequence_length, head_dim]; positions
+// [0, fed) hold everything fed so far.
 struct KVCache {
   std::vector<torch::Tensor> k, v;
   torch::Tensor features;  // [B, F, window, window] or undefined
@@ -55,9 +56,11 @@ struct KVCache {
 class CausalSelfAttentionImpl : public torch::nn::Module {
  public:
   explicit CausalSelfAttentionImpl(const TransformerConfig& cfg);
-  // x [B, n, C]; with a cache, keys/values of the n new positions are appended to (k, v) and the
-  // new positions attend to everything cached before them plus themselves, causally.
-  torch::Tensor forward(const torch::Tensor& x, torch::Tensor* k_cache, torch::Tensor* v_cache);
+  // x [B, n, C]; with a cache, keys/values of the n new positions are written at positions
+  // [past, past + n) of the (preallocated) buffers, and the new positions attend to everything
+  // before them plus themselves, causally.
+  torch::Tensor forward(const torch::Tensor& x, torch::Tensor* k_cache, torch::Tensor* v_cache,
+                        long past = 0, long capacity = 0);
 
  private:
   int n_head_;
@@ -70,7 +73,8 @@ TORCH_MODULE(CausalSelfAttention);
 class TransformerBlockImpl : public torch::nn::Module {
  public:
   explicit TransformerBlockImpl(const TransformerConfig& cfg);
-  torch::Tensor forward(const torch::Tensor& x, torch::Tensor* k_cache, torch::Tensor* v_cache);
+  torch::Tensor forward(const torch::Tensor& x, torch::Tensor* k_cache, torch::Tensor* v_cache,
+                        long past = 0, long capacity = 0);
 
  private:
   torch::nn::LayerNorm ln1_{nullptr}, ln2_{nullptr};
