@@ -13,6 +13,7 @@ void CurvyRouteOptions::check() const {
   if (!(min_wavelength > 0) || !(max_wavelength >= min_wavelength))
     throw InputError("curvy route: need 0 < min_wavelength <= max_wavelength");
   if (waves < 1) throw InputError("curvy route: waves must be >= 1");
+  if (!(max_heading_deviation > 0)) throw InputError("curvy route: max_heading_deviation must be > 0");
   if (!(vertex_spacing > 0)) throw InputError("curvy route: vertex_spacing must be > 0");
 }
 
@@ -44,14 +45,18 @@ Route curvy_route(double length, const CurvyRouteOptions& opt) {
     a[i] = 0.25 + uniform();
     sum += a[i];
   }
-  for (double& ai : a) ai /= sum * opt.min_radius;
-  const double heading0 = 2 * pi * uniform();
-  // theta(s) = theta0 + sum_i a_i / k_i (cos(phi_i) - cos(k_i s + phi_i)).
+  // theta(s) = -sum_i a_i / k_i cos(k_i s + phi_i): its derivative is kappa, and the swing is
+  // centred on east, so |theta| <= sum_i a_i / k_i.
+  double swing = 0;
+  for (int i = 0; i < opt.waves; ++i) swing += a[i] / k[i];
+  const double scale = std::min(1.0 / (sum * opt.min_radius), opt.max_heading_deviation / swing);
+  for (int i = 0; i < opt.waves; ++i) a[i] *= scale;
   auto heading = [&](double s) {
-    double t = heading0;
-    for (int i = 0; i < opt.waves; ++i) t += a[i] / k[i] * (std::cos(phi[i]) - std::cos(k[i] * s + phi[i]));
+    double t = 0;
+    for (int i = 0; i < opt.waves; ++i) t -= a[i] / k[i] * std::cos(k[i] * s + phi[i]);
     return t;
   };
+
   // Integrate position with Simpson's rule over each vertex interval (1 m sub-steps).
   Polyline pts{{0.0, 0.0}};
   Vec2 p(0.0, 0.0);

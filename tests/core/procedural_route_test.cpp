@@ -41,6 +41,22 @@ TEST(ProceduralRoute, CurvyIsSmoothBoundedAndSeeded) {
   EXPECT_LE(max_turn, 1.0 / opt.min_radius * 1.01);
   EXPECT_GT(max_turn, 0.2 / opt.min_radius);  // it does curve
   EXPECT_THROW(curvy_route(0.0, opt), InputError);
+  // It runs east overall: the heading stays within max_heading_deviation (plus chord rounding).
+  for (std::size_t i = 1; i < p.size(); ++i) {
+    Vec2 d = p[i] - p[i - 1];
+    EXPECT_LE(std::abs(std::atan2(d.y(), d.x())), opt.max_heading_deviation + 0.01) << i;
+  }
+}
+
+TEST(ProceduralRoute, ThirtyKilometresStayAStrip) {
+  // The map raster covers the bounding box, so a curvy 30 km route must not fold into a square.
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    CurvyRouteOptions opt;
+    opt.seed = seed;
+    Box2 b = curvy_route(30000.0, opt).bounds();
+    EXPECT_GT(b.size().x(), 30000.0 * std::cos(opt.max_heading_deviation)) << seed;
+    EXPECT_LT(b.size().y(), 5000.0) << seed;
+  }
 }
 
 TEST(ProceduralRoute, ParseLength) {

@@ -71,8 +71,8 @@ GeoReference geo_from_origin(const std::string& origin) {
 void require_model(const std::string& path, const char* what, const char* train) {
   if (!fs::exists(path))
     throw ModelError(path + ": the " + std::string(what) + " weights do not exist; train them with `" +
-                     train + "` or pass --" + (std::string(what) == "prior" ? "prior" : "sampler") +
-                     " FILE");
+                     train + "` and copy the run's .safetensors there, or pass --" +
+                     (std::string(what) == "prior" ? "prior" : "sampler") + " FILE");
 }
 
 int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
@@ -137,6 +137,19 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     log::warn() << "route following (sketch guidance) is not built yet; generating "
                    "unconditionally (pass --unconditional to silence this)";
   const std::string prior_id = weights_id(a.prior), sampler_id = weights_id(a.sampler);
+  {
+    // Codes mean different things in different priors, even with the same codebook size.
+    auto card = read_safetensors_metadata(a.sampler);
+    auto it = card.find(kCardKey);
+    if (it != card.end()) {
+      auto j = nlohmann::json::parse(it->second, nullptr, false);
+      if (j.is_object() && j.contains("prior_id") && j["prior_id"] != prior_id)
+        log::warn() << a.sampler << " was trained on prior " << j["prior_id"].get<std::string>()
+                    << " but " << a.prior << " is " << prior_id
+                    << "; if that is another prior the map will be noise: pass the prior it was "
+                       "trained with";
+    }
+  }
   timings["load_s"] = since(t);
   ensure_writable_dir(a.out);
   torch::set_num_threads(thread_count());

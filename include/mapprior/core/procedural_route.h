@@ -15,8 +15,11 @@ struct CurvyRouteOptions {
   std::uint64_t seed = 1;
   double min_radius = 60.0;     // metres: |curvature| <= 1 / min_radius everywhere
   double min_wavelength = 250;  // metres: shortest period of the curvature's sinusoids
-  double max_wavelength = 2500; // metres: longest period
+  double max_wavelength = 1200; // metres: longest period
   int waves = 4;                // sinusoids summed
+  // radians: the heading stays within this of east, so the route runs east overall and its
+  // bounding box (what the map raster covers) stays a strip, not a square
+  double max_heading_deviation = 1.2;
   double vertex_spacing = 4.0;  // metres between output vertices
   void check() const;           // throws InputError
 };
@@ -24,9 +27,9 @@ struct CurvyRouteOptions {
 // Throws InputError unless length > 0.
 Route straight_route(double length);
 // Curvature kappa(s) = sum_i a_i sin(2 pi s / lambda_i + phi_i) with random wavelengths, phases
-// and weights from the seed, scaled so sum_i |a_i| = 1 / min_radius; heading is its integral
-// (closed form, so vertices do not accumulate integration error). Throws InputError unless
-// length > 0.
+// and weights from the seed, scaled so sum_i |a_i| <= 1 / min_radius and the heading, its
+// integral (closed form, so vertices do not accumulate error), stays within
+// max_heading_deviation of east. Throws InputError unless length > 0.
 Route curvy_route(double length, const CurvyRouteOptions& options = {});
 
 // Parses a length with an optional unit: "30km", "500m", "1.5 km", "800" (metres).
