@@ -121,6 +121,10 @@ TokenStrip strip_tokens(const Route& route, double width, double t) {
   return strip;
 }
 
+double sampled_strip_width(double width, double token_size) {
+  return width + token_size * std::sqrt(2.0);
+}
+
 FrontierSampler::FrontierSampler(VQAutoencoder prior, TokenTransformer sampler)
     : prior_(std::move(prior)), sampler_(std::move(sampler)) {
   const PriorConfig& pc = prior_->config();
@@ -203,7 +207,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
   opt.check();
   const auto t0 = std::chrono::steady_clock::now();
   const double t = token_size();
-  TokenStrip strip = strip_tokens(route, opt.width, t);
+  TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
   torch::Generator gen = make_generator(opt.seed);
   FrontierStats st;
   const int n = window_;
@@ -291,7 +295,7 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
 LayoutRaster FrontierSampler::decode(const TokenCanvas& canvas, const Route& route,
                                      const FrontierOptions& opt) {
   const double t = token_size();
-  TokenStrip strip = strip_tokens(route, opt.width, t);
+  TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
   TokenCoord lo = strip.order[0], hi = strip.order[0];
   for (const auto& c : strip.order) {
     lo = {std::min(lo.col, c.col), std::min(lo.row, c.row)};
@@ -303,14 +307,34 @@ LayoutRaster FrontierSampler::decode(const TokenCanvas& canvas, const Route& rou
                      " px) is too large for one raster; use a shorter or straighter route");
   LayoutRaster out(static_cast<int>(W), static_cast<int>(H),
                    GeoReference::local(static_cast<double>(lo.col) * t, -static_cast<double>(lo.row) * t));
+  // Mapped pixels: centre within width / 2 of the route. Segments are cut into pieces of at most
+  // 16 m so each piece scans only the pixels near it.
   auto& valid = out.valid();
   valid.assign(out.plane_size(), 0);
-  for (const auto& c : strip.order)
-    for (int r = 0; r < ppt_; ++r) {
-      std::size_t row = static_cast<std::size_t>((c.row - lo.row) * ppt_ + r);
-      std::size_t col = static_cast<std::size_t>((c.col - lo.col) * ppt_);
-      std::fill_n(valid.begin() + row * W + col, ppt_, 1);
+  const double h = opt.width / 2, res = out.geo.resolution;
+  const auto& pts = route.points();
+  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
+    const Vec2 p0 = pts[i], p1 = pts[i + 1];
+    const int pieces = std::max(1, static_cast<int>(std::ceil((p1 - p0).norm() / 16.0)));
+    for (int k = 0; k < pieces; ++k) {
+      const Vec2 a = p0 + (p1 - p0) * (static_cast<double>(k) / pieces);
+      const Vec2 b = p0 + (p1 - p0) * (static_cast<double>(k + 1) / pieces);
+      const Vec2 ab = b - a;
+      const double len2 = ab.squaredNorm();
+      auto pa = out.geo.world_to_pixel(std::min(a.x(), b.x()) - h, std::max(a.y(), b.y()) + h);
+      auto pb = out.geo.world_to_pixel(std::max(a.x(), b.x()) + h, std::min(a.y(), b.y()) - h);
+      const long c0 = std::max(0L, static_cast<long>(std::floor(pa.x())));
+      const long r0 = std::max(0L, static_cast<long>(std::floor(pa.y())));
+      const long c1 = std::min(W - 1, static_cast<long>(std::floor(pb.x())));
+      const long r1 = std::min(H - 1, static_cast<long>(std::floor(pb.y())));
+      for (long r = r0; r <= r1; ++r)
+        for (long c = c0; c <= c1; ++c) {
+          const Vec2 q(out.geo.origin_x + (c + 0.5) * res, out.geo.origin_y - (r + 0.5) * res);
+          const double u = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+          if ((q - (a + ab * u)).squaredNorm() <= h * h) valid[static_cast<std::size_t>(r) * W + c] = 1;
+        }
     }
+  }
   decode_tiles(canvas, strip, opt, [&](const DecodedTile& tile) {
     const int tw = tile.cols * ppt_, th = tile.rows * ppt_;
     const long x0 = (tile.col0 - lo.col) * ppt_, y0 = (tile.row0 - lo.row) * ppt_;

@@ -190,19 +190,20 @@ TEST(Generate, ThreeHundredMetresWithTinyModelsIsDeterministic) {
     EXPECT_TRUE(fs::exists(tmp / "a" / f)) << f;
   EXPECT_EQ(slurp(tmp / "a" / "map.tif"), slurp(tmp / "b" / "map.tif"));
 
-  // The raster spans the 12 m strip around (0, 0) -> (300, 0) in whole 2 m tokens: token centres
-  // x from -5 to 305 and y from -5 to 5, so x -6..306 m and y -6..6 m at 0.5 m per pixel.
+  // The raster spans the sampled strip around (0, 0) -> (300, 0) in whole 2 m tokens: the 12 m
+  // strip widened by a token's half diagonal on each side (7.41 m), token centres x from -7 to
+  // 307 and y from -7 to 7, so x -8..308 m and y -8..8 m at 0.5 m per pixel.
   GDALAllRegister();
   GDALDataset* ds = static_cast<GDALDataset*>(GDALOpen((tmp / "a" / "map.tif").c_str(), GA_ReadOnly));
   ASSERT_NE(ds, nullptr);
   EXPECT_EQ(ds->GetRasterCount(), 6);
-  EXPECT_EQ(ds->GetRasterXSize(), 624);
-  EXPECT_EQ(ds->GetRasterYSize(), 24);
+  EXPECT_EQ(ds->GetRasterXSize(), 632);
+  EXPECT_EQ(ds->GetRasterYSize(), 32);
   double gt[6];
   ds->GetGeoTransform(gt);
-  EXPECT_DOUBLE_EQ(gt[0], -6.0);
+  EXPECT_DOUBLE_EQ(gt[0], -8.0);
   EXPECT_DOUBLE_EQ(gt[1], 0.5);
-  EXPECT_DOUBLE_EQ(gt[3], 6.0);
+  EXPECT_DOUBLE_EQ(gt[3], 8.0);
   EXPECT_DOUBLE_EQ(gt[5], -0.5);
   GDALClose(ds);
 

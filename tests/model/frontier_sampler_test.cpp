@@ -208,26 +208,44 @@ TEST(Frontier, DecodedRasterFollowsTheRoute) {
   fs.sample(route, canvas, opt);
   LayoutRaster map = fs.decode(canvas, route, opt);
   const double t = fs.token_size();  // 2 m
-  // Token centres within 3.5 m of the route: x from 1 to 45 (cols 0..22), y from -7 to 17
-  // (rows -9..3), so the raster spans x 0..46 m and y -8..18 m.
-  EXPECT_DOUBLE_EQ(map.geo.origin_x, 0.0);
-  EXPECT_DOUBLE_EQ(map.geo.origin_y, 18.0);
-  EXPECT_EQ(map.width(), 92);
-  EXPECT_EQ(map.height(), 52);
+  // The sampled strip is a token's half diagonal (1.41 m) wider on each side: token centres
+  // within 4.91 m of the route, x from -1 to 47 (cols -1..23) and y from -9 to 19 (rows -10..4),
+  // so the raster spans x -2..48 m and y -10..20 m.
+  EXPECT_DOUBLE_EQ(map.geo.origin_x, -2.0);
+  EXPECT_DOUBLE_EQ(map.geo.origin_y, 20.0);
+  EXPECT_EQ(map.width(), 100);
+  EXPECT_EQ(map.height(), 60);
   EXPECT_DOUBLE_EQ(map.geo.resolution, kMetersPerPixel);
-  // Pixels on the route are mapped; far corners are nodata.
-  for (double s = 0; s <= route.length(); s += 1.0) {
-    Vec2 p = route.point_at(s);
-    auto px = map.geo.world_to_pixel(p.x(), p.y());
-    int col = std::min(map.width() - 1, static_cast<int>(px.x()));
-    int row = std::min(map.height() - 1, static_cast<int>(px.y()));
-    EXPECT_TRUE(map.is_valid(row, col)) << s;
-  }
-  EXPECT_FALSE(map.is_valid(0, 0));  // north-west: 20 m from the route
+  // Mapped pixels are exactly those whose centre is within 3.5 m of the route (brute force).
+  auto dist = [&](const Vec2& q) {
+    double best = 1e9;
+    const auto& p = route.points();
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+      Vec2 ab = p[i + 1] - p[i];
+      double u = std::clamp((q - p[i]).dot(ab) / ab.squaredNorm(), 0.0, 1.0);
+      best = std::min(best, (q - (p[i] + ab * u)).norm());
+    }
+    return best;
+  };
   std::size_t valid = 0;
-  for (auto v : map.valid()) valid += v;
-  TokenStrip strip = strip_tokens(route, opt.width, t);
-  EXPECT_EQ(valid, strip.order.size() * 16);  // 4 x 4 pixels per token
+  for (int r = 0; r < map.height(); ++r)
+    for (int c = 0; c < map.width(); ++c) {
+      auto q = map.geo.pixel_to_world(c + 0.5, r + 0.5);
+      const double d = dist(Vec2(q.x(), q.y()));
+      if (std::abs(d - 3.5) > 1e-6) EXPECT_EQ(map.is_valid(r, c), d < 3.5) << r << " " << c;
+      valid += map.is_valid(r, c);
+    }
+  EXPECT_GT(valid, 0.5 * 60 * 7 / 0.25);  // about 60 m x 7 m
+  EXPECT_LT(valid, 1.2 * 60 * 7 / 0.25 + 2 * 3.1416 * 3.5 * 3.5 / 0.25);
+  // Every mapped pixel lies in a sampled token.
+  for (int r = 0; r < map.height(); ++r)
+    for (int c = 0; c < map.width(); ++c)
+      if (map.is_valid(r, c)) {
+        auto q = map.geo.pixel_to_world(c + 0.5, r + 0.5);
+        EXPECT_TRUE(canvas.known(static_cast<std::int64_t>(std::floor(q.x() / t)),
+                                 static_cast<std::int64_t>(std::floor(-q.y() / t))));
+      }
+  TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
   // Values are binary and the same canvas decodes to the same bytes.
   for (auto v : map.data()) ASSERT_TRUE(v == 0 || v == 255);
   EXPECT_EQ(fs.decode(canvas, route, opt).data(), map.data());

@@ -61,11 +61,15 @@ struct FrontierStats {
 };
 
 // The strip: tokens whose centre lies within width / 2 of the route, in route order.
+// The sampler samples the strip of sampled_strip_width(width, token size), a token's half
+// diagonal wider on each side, so that every pixel within width / 2 of the route lies in a
+// sampled token; the map is then cut to width / 2 per pixel.
 struct TokenStrip {
   TokenCanvas mask{32};              // 1 inside the strip
   std::vector<TokenCoord> order;     // each strip token once, in the order the route reaches it
 };
 TokenStrip strip_tokens(const Route& route, double width, double token_size);
+double sampled_strip_width(double width, double token_size);
 
 // One decoded tile: the codes' layers for token rectangle [col0, col0 + cols) x [row0, row0 + rows),
 // binary (0/255), kNumClasses planes of (rows * px) x (cols * px) pixels, row-major.
@@ -98,8 +102,9 @@ class FrontierSampler {
   // (for streaming). Unknown tokens in a tile's margin take the prior's empty-map code.
   void decode_tiles(const TokenCanvas& canvas, const TokenStrip& strip, const FrontierOptions& opt,
                     const std::function<void(const DecodedTile&)>& sink);
-  // The strip's bounding rectangle as a raster (0.5 m pixels aligned to the token grid, world
-  // origin at token (0, 0)'s north-west corner); pixels of tokens outside the strip are nodata.
+  // The sampled strip's bounding rectangle as a raster (0.5 m pixels aligned to the token grid,
+  // world origin at token (0, 0)'s north-west corner); pixels whose centre is more than
+  // width / 2 from the route are nodata.
   LayoutRaster decode(const TokenCanvas& canvas, const Route& route, const FrontierOptions& opt);
   std::int32_t empty_code() const { return empty_code_; }
 
