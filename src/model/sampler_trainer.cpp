@@ -308,6 +308,10 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     st.samples = get("samples").item<long>();
     st.wall_seconds = get("wall_seconds").item<double>();
     gen.set_state(get("rng"));
+    {
+      at::Generator global = at::detail::getDefaultCPUGenerator();
+      global.set_state(get("torch_rng"));
+    }
     model->to(dev);
     log::info() << "resuming " << ckpt_path.string() << " at step " << st.step;
   }
@@ -385,6 +389,8 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     root.write("samples", torch::tensor(static_cast<int64_t>(st.samples)));
     root.write("wall_seconds", torch::tensor(st.wall_seconds, torch::kDouble));
     root.write("rng", gen.get_state());
+    // Dropout draws from the default generator: saved too, so a resumed run matches one run.
+    root.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
     AtomicFile f(ckpt_path);
     root.save_to(f.temp_path().string());
     f.commit();

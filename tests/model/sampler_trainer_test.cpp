@@ -52,6 +52,7 @@ struct TinyRun {
     prior = dir / "prior.safetensors";
     save_prior(p, prior, {{"note", "random"}}, StorageDtype::kF32);
     auto cfg = TransformerConfig::tiny();
+    cfg.dropout = 0.1f;  // resume must restore the dropout generator too
     auto j = cfg.to_json();
     j.erase("vocab_size");  // taken from the prior
     j.erase("window");
