@@ -17,9 +17,12 @@ function(mapprior_tests module)
     target_include_directories(${target} PRIVATE ${PROJECT_BINARY_DIR}/include ${OpenCV_INCLUDE_DIRS})
     target_link_libraries(${target} PRIVATE ${T_LIBS} GTest::gtest GTest::gtest_main GTest::gmock)
     add_test(NAME ${module}/${name} COMMAND ${target})
-    set_tests_properties(${module}/${name} PROPERTIES
-      ENVIRONMENT "MAPPRIOR_CLI=$<TARGET_FILE_DIR:mapprior_cli>/mapprior;OMP_NUM_THREADS=2"
-      TIMEOUT 1200)
+    # A model-only build has no CLI.
+    set(env "OMP_NUM_THREADS=2")
+    if(TARGET mapprior_cli)
+      set(env "MAPPRIOR_CLI=$<TARGET_FILE_DIR:mapprior_cli>/mapprior;OMP_NUM_THREADS=2")
+    endif()
+    set_tests_properties(${module}/${name} PROPERTIES ENVIRONMENT "${env}" TIMEOUT 1200)
     file(STRINGS ${f} first LIMIT_COUNT 1)
     if(first MATCHES "ctest-label: *([a-z]+)")
       set_tests_properties(${module}/${name} PROPERTIES LABELS ${CMAKE_MATCH_1})
