@@ -109,4 +109,18 @@ nlohmann::json read_model_card(const fs::path& path) {
   return out;
 }
 
+nlohmann::json open_training_checkpoint(torch::serialize::InputArchive& archive,
+                                        const fs::path& path) {
+  try {
+    archive.load_from(path.string());
+  } catch (const c10::Error& e) {
+    throw ModelError(path.string() + ": cannot read the checkpoint (" +
+                     std::string(e.what_without_backtrace()).substr(0, 200) +
+                     "); it is corrupt: start a new run or restore a copy");
+  }
+  c10::IValue v;
+  archive.read("config", v);
+  return nlohmann::json::parse(v.toStringRef());
+}
+
 }  // namespace mapprior

@@ -153,16 +153,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     }
   }
   if (opt.resume) {
-    try {
-      ckpt.load_from(ckpt_path.string());
-    } catch (const c10::Error& e) {
-      throw ModelError(ckpt_path.string() + ": cannot read the checkpoint (" +
-                       std::string(e.what_without_backtrace()).substr(0, 200) +
-                       "); it is corrupt: start a new run or restore a copy");
-    }
-    c10::IValue v;
-    ckpt.read("config", v);
-    cfg = PriorConfig::from_json(nlohmann::json::parse(v.toStringRef()));
+    cfg = PriorConfig::from_json(open_training_checkpoint(ckpt, ckpt_path));
     if (given && given->to_json() != cfg.to_json())
       throw InputError(opt.config.string() + ": differs from the config of the run being resumed (" +
                        ckpt_path.string() + "); drop --config when resuming");

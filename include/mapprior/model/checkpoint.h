@@ -33,4 +33,9 @@ VQAutoencoder load_prior(const fs::path& path, const PriorConfig* expect = nullp
 // {"kind", "config", "card"} from the metadata.
 nlohmann::json read_model_card(const fs::path& path);
 
+// For --resume: loads a training checkpoint (RUN/checkpoint.pt) into `archive` and returns the
+// model config JSON stored in it. Throws ModelError naming the file when it cannot be read.
+nlohmann::json open_training_checkpoint(torch::serialize::InputArchive& archive,
+                                        const fs::path& path);
+
 }  // namespace mapprior
