@@ -82,10 +82,11 @@ Vec2 token_centre(std::int64_t col, std::int64_t row, double t) {
 TokenStrip strip_tokens(const Route& route, double width, double t) {
   if (!(width > 0) || !(t > 0)) throw InputError("strip: width and token size must be > 0");
   TokenStrip strip;
-  auto add = [&](std::int64_t col, std::int64_t row) {
+  auto add = [&](std::int64_t col, std::int64_t row, double arc) {
     if (strip.mask.known(col, row)) return;
     strip.mask.set(col, row, 1);
     strip.order.push_back({col, row});
+    strip.arc.push_back(arc);
   };
   const double h = width / 2;
   const auto& p = route.points();
@@ -94,8 +95,10 @@ TokenStrip strip_tokens(const Route& route, double width, double t) {
     std::int64_t col, row;
   };
   std::vector<Cand> cands;
+  const auto& arcs = route.arc_lengths();
   for (std::size_t i = 0; i + 1 < p.size(); ++i) {
     const Vec2 a = p[i], b = p[i + 1], ab = b - a;
+    const double len = std::sqrt(ab.squaredNorm());
     const double len2 = ab.squaredNorm();
     const double x0 = std::min(a.x(), b.x()) - h, x1 = std::max(a.x(), b.x()) + h;
     const double y0 = std::min(a.y(), b.y()) - h, y1 = std::max(a.y(), b.y()) + h;
@@ -111,13 +114,13 @@ TokenStrip strip_tokens(const Route& route, double width, double t) {
       return x.row != y.row ? x.row < y.row : x.col < y.col;
     });
     // The tokens the route itself crosses come first, so a narrow width never leaves a gap.
-    for (double s = 0; s <= std::sqrt(len2); s += t / 2) {
-      Vec2 q = len2 > 0 ? Vec2(a + ab * (s / std::sqrt(len2))) : a;
-      add(token_col(q.x(), t), token_row(q.y(), t));
+    for (double s = 0; s <= len; s += t / 2) {
+      Vec2 q = len2 > 0 ? Vec2(a + ab * (s / len)) : a;
+      add(token_col(q.x(), t), token_row(q.y(), t), arcs[i] + s);
     }
-    for (const Cand& c : cands) add(c.col, c.row);
+    for (const Cand& c : cands) add(c.col, c.row, arcs[i] + c.along * len);
   }
-  add(token_col(p.back().x(), t), token_row(p.back().y(), t));
+  add(token_col(p.back().x(), t), token_row(p.back().y(), t), route.length());
   return strip;
 }
 
@@ -157,48 +160,99 @@ long FrontierSampler::sample_window(TokenCanvas& canvas, std::int64_t col0, std:
                                     const std::vector<std::uint8_t>& need,
                                     const SamplingOptions& sampling, torch::Generator& gen,
                                     long* fed) {
+  return sample_windows(canvas, {WindowJob{col0, row0, need}}, sampling, gen, fed);
+}
+
+long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
+                                     const SamplingOptions& sampling, torch::Generator& gen,
+                                     long* fed) {
   c10::InferenceMode inference;
   const int n = window_;
-  std::vector<std::int32_t> w = canvas.window(col0, row0, n);
-  std::vector<std::uint8_t> known(w.size());
-  for (std::size_t i = 0; i < w.size(); ++i) known[i] = w[i] != TokenCanvas::kUnknown;
-  const int d = best_dihedral(known, n);
-  const auto perm = dihedral_permutation(d, n);
-  std::vector<std::int32_t> scan(w.size());
-  long last = -1;
-  for (std::size_t i = 0; i < perm.size(); ++i) {
-    scan[i] = w[perm[i]];
-    if (need[perm[i]] && scan[i] == TokenCanvas::kUnknown) last = static_cast<long>(i);
+  const std::size_t cells = static_cast<std::size_t>(n) * n;
+  // Per window: its codes in scan order (kUnknown where unknown), the scan order, and the last
+  // scan position it has to sample; windows with nothing to sample drop out.
+  struct Row {
+    const WindowJob* job;
+    std::vector<std::int32_t> w, scan;
+    std::vector<std::int64_t> perm;
+    int order = 0;
+    long last = -1;
+  };
+  std::vector<Row> rows;
+  for (const WindowJob& job : jobs) {
+    Row r;
+    r.job = &job;
+    r.w = canvas.window(job.col0, job.row0, n);
+    std::vector<std::uint8_t> known(cells);
+    for (std::size_t i = 0; i < cells; ++i) known[i] = r.w[i] != TokenCanvas::kUnknown;
+    r.order = best_dihedral(known, n);
+    r.perm = dihedral_permutation(r.order, n);
+    r.scan.resize(cells);
+    for (std::size_t i = 0; i < cells; ++i) {
+      r.scan[i] = r.w[r.perm[i]];
+      if (job.need[r.perm[i]] && r.scan[i] == TokenCanvas::kUnknown) r.last = static_cast<long>(i);
+    }
+    if (r.last >= 0) rows.push_back(std::move(r));
   }
-  if (last < 0) return 0;
+  if (rows.empty()) return 0;
+  const long B = static_cast<long>(rows.size());
+  long end = 0;  // one past the last position any row samples
+  for (const Row& r : rows) end = std::max(end, r.last + 1);
+  // Position t needs sampling in row b (rows past their last position are padding).
+  auto unknown_at = [&](const Row& r, long t) {
+    return t <= r.last && r.scan[t] == TokenCanvas::kUnknown;
+  };
 
   KVCache cache;
-  auto order = torch::full({1}, d, torch::kLong);
-  torch::Tensor logits = sampler_->start(cache, order);  // predicts scan[0]
+  std::vector<std::int64_t> orders(B);
+  for (long b = 0; b < B; ++b) orders[b] = rows[b].order;
+  torch::Tensor logits = sampler_->start(cache, torch::tensor(orders));  // [B, K], predicts t = 0
   long sampled = 0, t = 0;
-  while (t <= last) {
-    if (scan[t] != TokenCanvas::kUnknown) {
-      // Feed the run of known tokens at once; the last row predicts the next position.
-      long u = t;
-      while (u < last && scan[u] != TokenCanvas::kUnknown) ++u;
-      std::vector<std::int64_t> run(scan.begin() + t, scan.begin() + u);
-      auto out = sampler_->extend(cache, torch::tensor(run).view({1, -1}), t);
+  while (t < end) {
+    // The run [t, u) of positions no row has to sample is fed in one pass.
+    long u = t;
+    while (u < end && std::none_of(rows.begin(), rows.end(),
+                                   [&](const Row& r) { return unknown_at(r, u); }))
+      ++u;
+    if (u > t) {
+      if (u == end) break;  // nothing left to sample
+      std::vector<std::int64_t> run(static_cast<std::size_t>(B * (u - t)));
+      for (long b = 0; b < B; ++b)
+        for (long p = t; p < u; ++p) {
+          const bool pad = p > rows[b].last;
+          run[b * (u - t) + (p - t)] = pad ? 0 : rows[b].scan[p];
+          if (!pad && fed) ++*fed;
+        }
+      auto out = sampler_->extend(cache, torch::tensor(run).view({B, u - t}), t);
       logits = out.select(1, out.size(1) - 1);
-      if (fed) *fed += u - t;
       t = u;
       continue;
     }
-    auto tok = sample_logits(logits, sampling, gen);
-    scan[t] = static_cast<std::int32_t>(tok.item<long>());
-    ++sampled;
-    if (t < last) logits = sampler_->step(cache, tok, t);
+    // Some row samples position t: every row draws (one uniform each), the rows that know t
+    // keep their code.
+    auto drawn = sample_logits(logits, sampling, gen).contiguous();
+    const auto* d = drawn.data_ptr<std::int64_t>();
+    std::vector<std::int64_t> tok(B);
+    for (long b = 0; b < B; ++b) {
+      Row& r = rows[b];
+      if (unknown_at(r, t)) {
+        r.scan[t] = static_cast<std::int32_t>(d[b]);
+        ++sampled;
+      } else if (t <= r.last && fed) {
+        ++*fed;
+      }
+      tok[b] = t <= r.last ? r.scan[t] : 0;
+    }
+    if (t + 1 < end) logits = sampler_->step(cache, torch::tensor(tok), t);
     ++t;
   }
   // Back to the canvas's orientation; only the sampled tokens are new.
-  std::vector<std::int32_t> out(w.size(), TokenCanvas::kUnknown);
-  for (std::size_t i = 0; i < perm.size(); ++i)
-    if (w[perm[i]] == TokenCanvas::kUnknown) out[perm[i]] = scan[i];
-  canvas.set_window(col0, row0, n, out);
+  for (const Row& r : rows) {
+    std::vector<std::int32_t> out(cells, TokenCanvas::kUnknown);
+    for (std::size_t i = 0; i < cells; ++i)
+      if (r.w[r.perm[i]] == TokenCanvas::kUnknown) out[r.perm[i]] = r.scan[i];
+    canvas.set_window(r.job->col0, r.job->row0, n, out);
+  }
   return sampled;
 }
 
@@ -211,34 +265,145 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
   torch::Generator gen = make_generator(opt.seed);
   FrontierStats st;
   const int n = window_;
-  auto run_window = [&](std::int64_t col0, std::int64_t row0) {
-    std::vector<std::uint8_t> need(static_cast<std::size_t>(n) * n);
+  const double L = route.length();
+
+  auto job_at = [&](std::int64_t col0, std::int64_t row0) {
+    WindowJob j{col0, row0, std::vector<std::uint8_t>(static_cast<std::size_t>(n) * n)};
     for (int r = 0; r < n; ++r)
       for (int c = 0; c < n; ++c)
-        need[static_cast<std::size_t>(r) * n + c] = strip.mask.known(col0 + c, row0 + r);
-    long s = sample_window(canvas, col0, row0, need, opt.sampling, gen, &st.fed);
-    st.sampled += s;
-    if (s > 0) ++st.windows;
-    return s > 0;
+        j.need[static_cast<std::size_t>(r) * n + c] = strip.mask.known(col0 + c, row0 + r);
+    return j;
   };
+  auto centred = [&](Vec2 p) { return job_at(token_col(p.x(), t) - n / 2, token_row(p.y(), t) - n / 2); };
+  auto needs_sampling = [&](const WindowJob& j) {
+    auto w = canvas.window(j.col0, j.row0, n);
+    for (std::size_t c = 0; c < w.size(); ++c)
+      if (j.need[c] && w[c] == TokenCanvas::kUnknown) return true;
+    return false;
+  };
+
+  // Window centres every step along the route, and the route's end.
   std::vector<double> centres;
   for (long k = 0;; ++k) {
     double s = static_cast<double>(k) * opt.step;
-    if (s > route.length() + 1e-9) break;
+    if (s > L + 1e-9) break;
     centres.push_back(s);
   }
-  if (route.length() - centres.back() > 1e-6) centres.push_back(route.length());
-  Progress bar("sampling", centres.size(), "windows");
-  for (double s : centres) {
-    Vec2 p = route.point_at(s);
-    run_window(token_col(p.x(), t) - n / 2, token_row(p.y(), t) - n / 2);
-    bar.tick();
-  }
+  if (L - centres.back() > 1e-6) centres.push_back(L);
+
+  // Lanes. Piece j covers arc [b_j, b_{j+1}); its frontier starts fresh at b_j and runs (route
+  // windows, then windows on the strip tokens they missed) up to b_{j+1} - gap, where gap is one
+  // window plus one step: piece j+1's first window reaches back half a window, so a strip of
+  // about half a window is left between them. Then the joins fill those strips with their known
+  // sides on both ends (the scan order puts the two known sides first, row by row).
+  const double extent = n * t;
+  const double gap = extent + opt.step;
+  long pieces = 1;
+  if (opt.segment > 0) pieces = std::max(1L, static_cast<long>(L / std::max(opt.segment, 2 * gap)));
+  std::vector<double> bound(pieces + 1);
+  for (long j = 0; j <= pieces; ++j)
+    bound[j] = j == pieces ? L + 1 : std::round(L * j / pieces / opt.step) * opt.step;
+  st.lanes = pieces;
+
+  // A lane yields its windows one at a time (the next one is chosen after the previous one ran,
+  // since what is still unknown depends on it): route windows with centres in [s0, s1), then one
+  // window on each strip token with arc in [s0, s1) still unknown.
+  struct Lane {
+    double s0, s1;
+    std::size_t next_centre = 0, next_token = 0;
+    bool route_done = false;
+  };
+  auto build_lanes = [&](bool joins) {
+    std::vector<Lane> lanes;
+    for (long j = 0; j < pieces; ++j) {
+      if (joins && j + 1 == pieces) break;
+      const double a = bound[j], b = bound[j + 1];
+      Lane l;
+      if (!joins) l = {a, j + 1 == pieces ? b : b - gap};
+      else l = {b - gap, b};
+      lanes.push_back(l);
+    }
+    return lanes;
+  };
+  Progress bar("sampling", centres.size(), "route windows");
+  auto next_job = [&](Lane& l, WindowJob& out, bool& cleanup) -> bool {
+    while (!l.route_done) {
+      if (l.next_centre >= centres.size()) {
+        l.route_done = true;
+        break;
+      }
+      const double s = centres[l.next_centre++];
+      if (s < l.s0) continue;
+      if (s >= l.s1) {
+        l.route_done = true;
+        break;
+      }
+      out = centred(route.point_at(s));
+      cleanup = false;
+      bar.tick();
+      if (needs_sampling(out)) return true;
+    }
+    while (l.next_token < strip.order.size()) {
+      const std::size_t i = l.next_token++;
+      if (strip.arc[i] < l.s0 || strip.arc[i] >= l.s1) continue;
+      const TokenCoord& c = strip.order[i];
+      if (canvas.known(c.col, c.row)) continue;
+      out = job_at(c.col - n / 2, c.row - n / 2);
+      cleanup = true;
+      return true;
+    }
+    return false;
+  };
+  auto overlaps = [&](const WindowJob& a, const WindowJob& b) {
+    return std::abs(a.col0 - b.col0) < n && std::abs(a.row0 - b.row0) < n;
+  };
+  auto run_lanes = [&](std::vector<Lane> lanes) {
+    // Each round takes the pending window of every lane (up to opt.batch) whose rectangle does
+    // not overlap one already taken this round (routes that come back on themselves); the others
+    // wait for the next round.
+    std::vector<WindowJob> pending(lanes.size());
+    std::vector<char> has(lanes.size(), 0), is_cleanup(lanes.size(), 0), live(lanes.size(), 1);
+    for (;;) {
+      std::vector<WindowJob> batch;
+      std::vector<std::size_t> from;
+      for (std::size_t i = 0; i < lanes.size() && static_cast<int>(batch.size()) < opt.batch; ++i) {
+        if (!live[i]) continue;
+        if (!has[i]) {
+          bool cl = false;
+          if (!next_job(lanes[i], pending[i], cl)) {
+            live[i] = 0;
+            continue;
+          }
+          has[i] = 1;
+          is_cleanup[i] = cl;
+        }
+        if (std::any_of(batch.begin(), batch.end(),
+                        [&](const WindowJob& b) { return overlaps(b, pending[i]); }))
+          continue;
+        batch.push_back(pending[i]);
+        from.push_back(i);
+      }
+      if (batch.empty()) break;
+      // A deferred window may have been filled meanwhile by the lane it waited for.
+      std::vector<char> counts(batch.size());
+      for (std::size_t k = 0; k < batch.size(); ++k) {
+        has[from[k]] = 0;
+        counts[k] = needs_sampling(batch[k]);
+      }
+      st.sampled += sample_windows(canvas, batch, opt.sampling, gen, &st.fed);
+      ++st.passes;
+      for (std::size_t k = 0; k < batch.size(); ++k) {
+        if (!counts[k]) continue;
+        ++st.windows;
+        if (is_cleanup[from[k]]) ++st.cleanup_windows;
+      }
+    }
+  };
+  run_lanes(build_lanes(false));
+  if (pieces > 1) run_lanes(build_lanes(true));
+  // Anything still unknown (a route that crowded its lanes out of each other): one frontier.
+  run_lanes({Lane{-1.0, L + 2, centres.size(), 0, true}});
   bar.finish();
-  // Strip tokens the route's windows did not reach (a width wider than a window, sharp bends):
-  // windows centred on them, in route order, grow the frontier outwards.
-  for (const TokenCoord& c : strip.order)
-    if (!canvas.known(c.col, c.row) && run_window(c.col - n / 2, c.row - n / 2)) ++st.cleanup_windows;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }

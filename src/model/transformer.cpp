@@ -1,11 +1,35 @@
 #include "mapprior/model/transformer.h"
 
 #include <cmath>
+#include <cstdlib>
+#include <string>
 #include <limits>
 
 #include "mapprior/core/error.h"
 
 namespace mapprior {
+
+namespace {
+// A Linear layer. One row (incremental decoding at batch 1) goes through gemv: OpenBLAS's sgemm
+// packs the whole weight matrix on every call even for a single row, which made a KV-cached
+// step several times slower than the arithmetic needs (docs/benchmarks.md, Sampler).
+// MAPPRIOR_NO_GEMV=1 turns it off, for the benchmark's before/after.
+const bool kGemv = [] {
+  const char* e = std::getenv("MAPPRIOR_NO_GEMV");
+  return !(e && *e && std::string(e) != "0");
+}();
+
+torch::Tensor apply_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
+  const auto in = x.size(-1);
+  if (!kGemv || x.numel() != in || x.requires_grad() || lin->weight.requires_grad() && torch::GradMode::is_enabled())
+    return lin(x);
+  auto sizes = x.sizes().vec();
+  sizes.back() = lin->weight.size(0);
+  auto y = lin->bias.defined() ? torch::addmv(lin->bias, lin->weight, x.reshape({in}))
+                               : torch::mv(lin->weight, x.reshape({in}));
+  return y.view(sizes);
+}
+}  // namespace
 
 namespace {
 const char* kWhere = "sampler config: ";
@@ -93,7 +117,7 @@ torch::Tensor CausalSelfAttentionImpl::forward(const torch::Tensor& x, torch::Te
                                                torch::Tensor* v_cache, long past, long capacity) {
   const auto B = x.size(0), n = x.size(1), C = x.size(2);
   const auto hd = C / n_head_;
-  auto qkv = qkv_(x).chunk(3, -1);
+  auto qkv = apply_linear(qkv_, x).chunk(3, -1);
   auto heads = [&](const torch::Tensor& t) { return t.view({B, n, n_head_, hd}).transpose(1, 2); };
   auto q = heads(qkv[0]), k = heads(qkv[1]), v = heads(qkv[2]);
   if (k_cache) {
@@ -118,7 +142,7 @@ torch::Tensor CausalSelfAttentionImpl::forward(const torch::Tensor& x, torch::Te
   }
   att = attn_drop_(torch::softmax(att, -1));
   auto y = torch::matmul(att, v).transpose(1, 2).contiguous().view({B, n, C});
-  return resid_drop_(proj_(y));
+  return resid_drop_(apply_linear(proj_, y));
 }
 
 TransformerBlockImpl::TransformerBlockImpl(const TransformerConfig& cfg) {
@@ -133,7 +157,7 @@ TransformerBlockImpl::TransformerBlockImpl(const TransformerConfig& cfg) {
 torch::Tensor TransformerBlockImpl::forward(const torch::Tensor& x, torch::Tensor* k_cache,
                                             torch::Tensor* v_cache, long past, long capacity) {
   auto h = x + attn_(ln1_(x), k_cache, v_cache, past, capacity);
-  return h + drop_(fc_proj_(torch::gelu(fc_(ln2_(h)))));
+  return h + drop_(apply_linear(fc_proj_, torch::gelu(apply_linear(fc_, ln2_(h)))));
 }
 
 TokenTransformerImpl::TokenTransformerImpl(const TransformerConfig& cfg) : cfg_(cfg) {
@@ -219,7 +243,7 @@ torch::Tensor TokenTransformerImpl::run(torch::Tensor x, KVCache* cache) {
     x = block->forward(x, cache ? &cache->k[i] : nullptr, cache ? &cache->v[i] : nullptr,
                        cache ? cache->fed : 0, cfg_.sequence_length());
   }
-  return head_(ln_f_(x));
+  return apply_linear(head_, ln_f_(x));
 }
 
 torch::Tensor TokenTransformerImpl::forward(const torch::Tensor& z, const torch::Tensor& order,

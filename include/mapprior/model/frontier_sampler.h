@@ -44,7 +44,12 @@ int best_dihedral(const std::vector<std::uint8_t>& known, int n, long* cost = nu
 
 struct FrontierOptions {
   double step = 32.0;         // metres between window centres along the route (32 m = 4 tokens)
-  double width = 64.0;        // metres: tokens whose centre is within width / 2 of the route are sampled
+  double width = 96.0;        // metres: tokens whose centre is within width / 2 of the route are sampled
+  // Lanes: the route is cut into pieces of at least `segment` metres whose frontiers advance side
+  // by side, one window of each per batched transformer pass; the gap left before each piece's
+  // successor is then filled with both sides known (see sample()). 0 = one frontier.
+  double segment = 0.0;
+  int batch = 32;             // most windows in one transformer pass
   SamplingOptions sampling;   // temperature, top-k, top-p
   std::uint64_t seed = 1;     // the same seed, models and route give the same canvas
   int tile = 16;              // decoding tile side in tokens
@@ -54,6 +59,8 @@ struct FrontierOptions {
 
 struct FrontierStats {
   long windows = 0;          // windows that sampled something
+  long lanes = 1;            // frontiers advanced side by side (FrontierOptions::segment)
+  long passes = 0;           // batched window passes
   long cleanup_windows = 0;  // of which centred on strip tokens the route windows missed
   long sampled = 0;          // tokens sampled (strip and the context before them)
   long fed = 0;              // known tokens fed as context
@@ -67,6 +74,7 @@ struct FrontierStats {
 struct TokenStrip {
   TokenCanvas mask{32};              // 1 inside the strip
   std::vector<TokenCoord> order;     // each strip token once, in the order the route reaches it
+  std::vector<double> arc;           // arc length (m) at which the route reached order[i]
 };
 TokenStrip strip_tokens(const Route& route, double width, double token_size);
 double sampled_strip_width(double width, double token_size);
@@ -97,6 +105,18 @@ class FrontierSampler {
   long sample_window(TokenCanvas& canvas, std::int64_t col0, std::int64_t row0,
                      const std::vector<std::uint8_t>& need, const SamplingOptions& sampling,
                      torch::Generator& gen, long* fed = nullptr);
+
+  // A window to sample: origin and the row-major need mask (original orientation).
+  struct WindowJob {
+    std::int64_t col0 = 0, row0 = 0;
+    std::vector<std::uint8_t> need;
+  };
+  // Samples several windows in one batched pass (their token rectangles must not overlap: each
+  // reads the canvas before any writes). Rows advance together; runs of positions known in every
+  // row are fed at once. The same jobs and generator state give the same codes. Returns the
+  // tokens sampled; `fed` adds the known tokens fed as context.
+  long sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
+                      const SamplingOptions& sampling, torch::Generator& gen, long* fed = nullptr);
 
   // Decodes the strip's tiles one at a time, in row-major tile order, and hands each to `sink`
   // (for streaming). Unknown tokens in a tile's margin take the prior's empty-map code.
