@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "mapprior/core/error.h"
 #include "mapprior/core/log.h"
@@ -229,8 +230,22 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
       continue;
     }
     // Some row samples position t: every row draws (one uniform each), the rows that know t
-    // keep their code.
-    auto drawn = sample_logits(logits, sampling, gen).contiguous();
+    // keep their code. Rows at a token under a followed route draw from the drivable codes.
+    torch::Tensor guided_logits = logits;
+    if (cells_) {
+      for (long b = 0; b < B; ++b) {
+        if (!unknown_at(rows[b], t)) continue;
+        const std::int64_t cell = rows[b].perm[t];
+        auto it = cells_->find({rows[b].job->col0 + cell % n, rows[b].job->row0 + cell / n});
+        if (it == cells_->end()) continue;
+        const torch::Tensor& ok = guide_.allowed(it->second);
+        if (!ok.any().item<bool>()) continue;
+        if (guided_logits.is_same(logits)) guided_logits = logits.clone();
+        guided_logits[b].masked_fill_(ok.logical_not(), -std::numeric_limits<float>::infinity());
+        ++guided_;
+      }
+    }
+    auto drawn = sample_logits(guided_logits, sampling, gen).contiguous();
     const auto* d = drawn.data_ptr<std::int64_t>();
     std::vector<std::int64_t> tok(B);
     for (long b = 0; b < B; ++b) {
@@ -254,6 +269,24 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
     canvas.set_window(r.job->col0, r.job->row0, n, out);
   }
   return sampled;
+}
+
+std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> FrontierSampler::route_cells(
+    const Route& route) const {
+  const double t = token_size();
+  const int sub = guide_.empty() ? 4 : guide_.sub();
+  std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> cells;
+  const double L = route.length(), ds = t / sub / 4;
+  for (double s = 0;; s += ds) {
+    const Vec2 p = route.point_at(std::min(s, L));
+    const std::int64_t col = token_col(p.x(), t), row = token_row(p.y(), t);
+    const double fx = p.x() / t - std::floor(p.x() / t), fy = -p.y() / t - std::floor(-p.y() / t);
+    const int sc = std::min(sub - 1, static_cast<int>(fx * sub));
+    const int sr = std::min(sub - 1, static_cast<int>(fy * sub));
+    cells[{col, row}] |= static_cast<std::uint16_t>(1u << (sr * sub + sc));
+    if (s >= L) break;
+  }
+  return cells;
 }
 
 FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
@@ -399,11 +432,25 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
       }
     }
   };
+  std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> cells;
+  if (opt.follow_route) {
+    if (guide_.empty())
+      throw ModelError("route following needs the prior's code statistics (set_route_guide; "
+                       "`mapprior train route-guide` makes them)");
+    cells = route_cells(route);
+    cells_ = &cells;
+  }
+  guided_ = 0;
+  struct Reset {
+    const std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>*& p;
+    ~Reset() { p = nullptr; }
+  } reset{cells_};
   run_lanes(build_lanes(false));
   if (pieces > 1) run_lanes(build_lanes(true));
   // Anything still unknown (a route that crowded its lanes out of each other): one frontier.
   run_lanes({Lane{-1.0, L + 2, centres.size(), 0, true}});
   bar.finish();
+  st.guided = guided_;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }

@@ -65,7 +65,7 @@ void write_prior_config(const fs::path& p, int codes) {
 // Tiny models, trained for one step each, shared by the tests of this file.
 struct Models {
   TempDir dir;
-  fs::path prior, prior32, sampler;
+  fs::path prior, prior32, sampler, guide, guide32;
   std::string error;
   Models() {
     write_dataset(dir / "ds");
@@ -89,6 +89,14 @@ struct Models {
                 dir);
     if (r.code != 0) error += "train sampler: " + r.err;
     sampler = dir / "s" / "sampler.safetensors";
+    guide = dir / "guide.safetensors";
+    guide32 = dir / "guide32.safetensors";
+    for (auto [p, g] : {std::pair{prior, guide}, std::pair{prior32, guide32}}) {
+      r = run_cli("train route-guide --prior " + p.string() + " --data " + (dir / "ds").string() +
+                      " --windows 0 --out " + g.string(),
+                  dir);
+      if (r.code != 0) error += "train route-guide: " + r.err;
+    }
   }
 };
 
@@ -228,4 +236,34 @@ TEST(Generate, ThreeHundredMetresWithTinyModelsIsDeterministic) {
                      tmp);
   EXPECT_EQ(bad.code, 3) << bad.err;
   EXPECT_EQ(count_entries(tmp / "bad"), 0);
+}
+
+TEST(Generate, FollowRouteUsesTheRouteGuide) {
+  ASSERT_EQ(models().error, "");
+  TempDir tmp;
+  const std::string args = " --length 200m --route straight --seed 3 --step 8 --width 12 "
+                           "--formats geotiff" + model_args();
+  auto a = run_cli("generate" + args + " --route-guide " + models().guide.string() + " --out " +
+                       (tmp / "a").string(),
+                   tmp);
+  ASSERT_EQ(a.code, 0) << a.err;
+  auto run = nlohmann::json::parse(slurp(tmp / "a" / "run.json"));
+  EXPECT_EQ(run["mode"], "follow-route");
+  EXPECT_GT(run["sampling"]["guided_tokens"].get<long>(), 0);
+  EXPECT_EQ(run["models"]["route_guide"]["id"].get<std::string>().size(), 16u);
+
+  // No guide file: a model error that names the file and the command that makes it.
+  auto missing = run_cli("generate" + args + " --route-guide " + (tmp / "none.safetensors").string() +
+                             " --out " + (tmp / "m").string(),
+                         tmp);
+  EXPECT_EQ(missing.code, 5) << missing.err;
+  EXPECT_TRUE(has(missing.err, "none.safetensors") && has(missing.err, "train route-guide")) << missing.err;
+  EXPECT_EQ(count_entries(tmp / "m"), 0);
+  // A guide measured on another prior: its codes mean other things.
+  auto other = run_cli("generate" + args + " --route-guide " + models().guide32.string() +
+                           " --out " + (tmp / "o").string(),
+                       tmp);
+  EXPECT_EQ(other.code, 5) << other.err;
+  EXPECT_TRUE(has(other.err, "measured on prior")) << other.err;
+  EXPECT_EQ(count_entries(tmp / "o"), 0);
 }

@@ -22,6 +22,7 @@
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/frontier_sampler.h"
 #include "mapprior/model/omp_env.h"
+#include "mapprior/model/route_guide.h"
 #include "mapprior/model/sampler_trainer.h"
 #endif
 
@@ -36,8 +37,11 @@ struct GenerateArgs {
   std::string prior = (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "prior.safetensors").string();
   std::string sampler =
       (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "sampler-uncond.safetensors").string();
+  std::string route_guide =
+      (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "prior-codes.safetensors").string();
   std::string out;
   bool unconditional = false;
+  double min_drivable = 0.5;
   bool json = false;
   std::vector<std::string> formats = {"geotiff", "png", "gif", "gltf"};
 #ifdef MAPPRIOR_HAVE_MODEL
@@ -133,10 +137,23 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     throw ModelError(a.sampler + ": a '" + mode + "' sampler; generate runs the unconditional "
                      "sampler (--mode uncond) only so far");
   FrontierSampler fs(prior, sampler);  // ModelError when the codebooks differ
-  if (!a.unconditional)
-    log::warn() << "route following (sketch guidance) is not built yet; generating "
-                   "unconditionally (pass --unconditional to silence this)";
   const std::string prior_id = weights_id(a.prior), sampler_id = weights_id(a.sampler);
+  FrontierOptions frontier = a.frontier;
+  frontier.follow_route = !a.unconditional;
+  std::string guide_id;
+  if (frontier.follow_route) {
+    CodeStats cs = load_code_stats(a.route_guide);  // ModelError with the fix when missing
+    if (cs.prior_id != prior_id)
+      throw ModelError(a.route_guide + " was measured on prior " + cs.prior_id + " but " + a.prior +
+                       " is " + prior_id + "; remake it with `mapprior train route-guide --prior " +
+                       a.prior + " --data D --out " + a.route_guide + "` or pass --unconditional");
+    if (cs.drivable.size(0) != prior->config().codebook_size)
+      throw ModelError(a.route_guide + ": code statistics for " +
+                       std::to_string(cs.drivable.size(0)) + " codes, the prior has " +
+                       std::to_string(prior->config().codebook_size));
+    fs.set_route_guide(RouteGuide(std::move(cs), a.min_drivable));
+    guide_id = weights_id(a.route_guide);
+  }
   {
     // Codes mean different things in different priors, even with the same codebook size.
     auto card = read_safetensors_metadata(a.sampler);
@@ -156,7 +173,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
 
   t = Clock::now();
   TokenCanvas canvas;
-  FrontierStats st = fs.sample(route, canvas, a.frontier);
+  FrontierStats st = fs.sample(route, canvas, frontier);
   timings["sampling_s"] = since(t);
   t = Clock::now();
   LayoutRaster map = fs.decode(canvas, route, a.frontier);
@@ -166,9 +183,14 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   // Only deterministic values: the same seed, models and route give byte-identical files.
   map.metadata["MAPPRIOR_PRIOR_ID"] = prior_id;
   map.metadata["MAPPRIOR_SAMPLER_ID"] = sampler_id;
+  map.metadata["MAPPRIOR_MODE"] = frontier.follow_route ? "follow-route" : "unconditional";
   map.metadata["MAPPRIOR_SEED"] = std::to_string(a.frontier.seed);
   map.metadata["MAPPRIOR_ROUTE"] = route_kind == "file" ? fs::path(a.route).filename().string() : route_kind;
   map.metadata["MAPPRIOR_LENGTH_M"] = std::to_string(route.length());
+  // The map's origin lies on the token grid: seams (tile and window borders) fall on multiples
+  // of this many pixels (eval realism's seam score reads it).
+  map.metadata["MAPPRIOR_TOKEN_PX"] = std::to_string(fs.pixels_per_token());
+  map.metadata["MAPPRIOR_TILE_TOKENS"] = std::to_string(a.frontier.tile);
 
   t = Clock::now();
   ExportReport rep = export_map(map, &route, a.out, eo);
@@ -179,18 +201,27 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   nlohmann::json run;
   run["version"] = MAPPRIOR_VERSION;
   run["seed"] = a.frontier.seed;
-  run["mode"] = "unconditional";
+  run["mode"] = frontier.follow_route ? "follow-route" : "unconditional";
   run["route"] = {{"kind", route_kind},
                   {"source", a.route},
                   {"length_m", route.length()},
                   {"origin", a.origin.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.origin)}};
   run["models"] = {{"prior", {{"path", a.prior}, {"id", prior_id}, {"card", read_model_card(a.prior)["card"]}}},
-                   {"sampler", {{"path", a.sampler}, {"id", sampler_id}, {"mode", mode}}}};
+                   {"sampler", {{"path", a.sampler}, {"id", sampler_id}, {"mode", mode}}},
+                   {"route_guide", frontier.follow_route
+                                       ? nlohmann::json{{"path", a.route_guide}, {"id", guide_id},
+                                                        {"min_drivable", a.min_drivable}}
+                                       : nlohmann::json(nullptr)}};
   run["sampling"] = {{"step_m", a.frontier.step},
                      {"width_m", a.frontier.width},
+                     {"follow_route", frontier.follow_route},
                      {"temperature", a.frontier.sampling.temperature},
                      {"top_k", a.frontier.sampling.top_k},
                      {"top_p", a.frontier.sampling.top_p},
+                     {"segment_m", a.frontier.segment},
+                     {"lanes", st.lanes},
+                     {"passes", st.passes},
+                     {"guided_tokens", st.guided},
                      {"windows", st.windows},
                      {"cleanup_windows", st.cleanup_windows},
                      {"sampled_tokens", st.sampled},
@@ -229,7 +260,10 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--prior", a->prior, "The map prior's .safetensors");
   cmd->add_option("--sampler", a->sampler, "The sampler's .safetensors");
   cmd->add_flag("--unconditional", a->unconditional,
-                "Run the pure prior along the route (the paper's mode)");
+                "Run the pure prior along the route (the paper's mode); by default the route is "
+                "followed: tokens under its centre line keep only codes that are drivable there");
+  cmd->add_option("--route-guide", a->route_guide,
+                  "The prior's code statistics for route following (mapprior train route-guide)");
   cmd->add_option("--out,-o", a->out, "Output directory (created if missing)")->required();
   cmd->add_option("--formats", a->formats, "Exports: geotiff, png, gif, gltf, gpkg, geojson")
       ->delimiter(',');
@@ -238,9 +272,18 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--seed", a->frontier.seed, "Seed of the route (curvy) and the sampling");
   cmd->add_option("--step", a->frontier.step, "Metres between windows along the route");
   cmd->add_option("--width", a->frontier.width, "Width of the generated strip in metres");
+  cmd->add_option("--min-drivable", a->min_drivable,
+                  "Route following: the least mean drivable fraction a code needs under the route")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--temperature", a->frontier.sampling.temperature, "Sampling temperature");
   cmd->add_option("--top-k", a->frontier.sampling.top_k, "Keep the k most likely codes (0 = all)");
   cmd->add_option("--top-p", a->frontier.sampling.top_p, "Nucleus mass (1 = all)");
+  cmd->add_option("--segment", a->frontier.segment,
+                  "Metres per lane: route pieces whose frontiers advance side by side in one "
+                  "batched pass, joined afterwards (0 = one frontier)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--batch", a->frontier.batch, "Most windows per batched pass (with --segment)")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--tile", a->frontier.tile, "Decoding tile side in tokens");
   cmd->add_option("--margin", a->frontier.margin, "Tokens decoded around each tile and discarded");
   reg.push_back({cmd, [a, length]() {

@@ -7,7 +7,9 @@
 #include "mapprior/core/error.h"
 #include "mapprior/core/log.h"
 #ifdef MAPPRIOR_HAVE_MODEL
+#include "mapprior/model/checkpoint.h"
 #include "mapprior/model/omp_env.h"
+#include "mapprior/model/route_guide.h"
 #include "mapprior/model/sampler_trainer.h"
 #endif
 
@@ -66,6 +68,49 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
   reg.push_back({cmd, []() -> int {
                    throw ModelError("this mapprior was built without LibTorch; install it "
                                     "(libtorch-dev) and rebuild to train");
+                 }});
+#endif
+
+  auto* guide = train.add_subcommand(
+      "route-guide",
+      "Measure what each code of the prior means on the ground (drivable fraction per 2 m "
+      "sub-cell, on real windows) for route following: `generate` keeps the codes that are "
+      "drivable under the route.");
+#ifdef MAPPRIOR_HAVE_MODEL
+  struct GuideArgs {
+    std::string prior, data, out, split = "train";
+    long windows = 4000;
+    std::uint64_t seed = 1;
+  };
+  auto g = std::make_shared<GuideArgs>();
+  guide->add_option("--prior", g->prior, "The prior's .safetensors")->required();
+  guide->add_option("--data", g->data, "Dataset directory with train.mpw")->required();
+  guide->add_option("--out", g->out, "Output .safetensors (for example assets/models/prior-codes.safetensors)")
+      ->required();
+  guide->add_option("--split", g->split, "train or val")->check(CLI::IsMember({"train", "val"}));
+  guide->add_option("--windows", g->windows, "Windows to measure (a seeded subsample; 0 = all)")
+      ->check(CLI::NonNegativeNumber);
+  guide->add_option("--seed", g->seed, "Seed of the subsample");
+  reg.push_back({guide, [g] {
+                   reexec_with_passive_omp_wait();
+                   VQAutoencoder prior = load_prior(g->prior);
+                   const fs::path ds_path = fs::path(g->data) / (g->split + ".mpw");
+                   if (!fs::exists(ds_path))
+                     throw InputError(ds_path.string() + ": no such window file; build the dataset "
+                                      "with `mapprior dataset build --out " + g->data + "`");
+                   WindowDataset ds(ds_path);
+                   CodeStats cs = measure_code_stats(prior, ds, g->windows, g->seed);
+                   cs.prior_id = weights_id(g->prior);
+                   save_code_stats(cs, g->out);
+                   const long used = (cs.count > 0).sum().item<long>();
+                   log::info() << "measured " << cs.windows << " windows: " << used << " of "
+                               << cs.count.size(0) << " codes seen; wrote " << g->out;
+                   return 0;
+                 }});
+#else
+  reg.push_back({guide, []() -> int {
+                   throw ModelError("this mapprior was built without LibTorch; install it "
+                                    "(libtorch-dev) and rebuild");
                  }});
 #endif
 }

@@ -19,10 +19,12 @@
 // and the decoder always sees codes in the canvas's own orientation.
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <vector>
 
 #include "mapprior/core/layout_raster.h"
 #include "mapprior/core/route.h"
+#include "mapprior/model/route_guide.h"
 #include "mapprior/model/sampling.h"
 #include "mapprior/model/token_canvas.h"
 #include "mapprior/model/transformer.h"
@@ -50,6 +52,9 @@ struct FrontierOptions {
   // successor is then filled with both sides known (see sample()). 0 = one frontier.
   double segment = 0.0;
   int batch = 32;             // most windows in one transformer pass
+  // Route following: tokens under the route's centre line keep only codes that are drivable
+  // there (route_guide.h); needs FrontierSampler::set_route_guide.
+  bool follow_route = false;
   SamplingOptions sampling;   // temperature, top-k, top-p
   std::uint64_t seed = 1;     // the same seed, models and route give the same canvas
   int tile = 16;              // decoding tile side in tokens
@@ -61,6 +66,7 @@ struct FrontierStats {
   long windows = 0;          // windows that sampled something
   long lanes = 1;            // frontiers advanced side by side (FrontierOptions::segment)
   long passes = 0;           // batched window passes
+  long guided = 0;           // tokens sampled under the route with the route guide's mask
   long cleanup_windows = 0;  // of which centred on strip tokens the route windows missed
   long sampled = 0;          // tokens sampled (strip and the context before them)
   long fed = 0;              // known tokens fed as context
@@ -127,12 +133,20 @@ class FrontierSampler {
   // width / 2 from the route are nodata.
   LayoutRaster decode(const TokenCanvas& canvas, const Route& route, const FrontierOptions& opt);
   std::int32_t empty_code() const { return empty_code_; }
+  // The code statistics that route following uses (FrontierOptions::follow_route).
+  void set_route_guide(RouteGuide guide) { guide_ = std::move(guide); }
+  // Which sub-cells (route_guide.h) of each token the route's centre line crosses.
+  std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> route_cells(const Route& route) const;
 
  private:
   VQAutoencoder prior_;
   TokenTransformer sampler_;
   int window_ = 0, ppt_ = 0;
   std::int32_t empty_code_ = 0;
+  RouteGuide guide_;
+  // While sample() follows a route: its cells, and the tokens sampled under them.
+  const std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>* cells_ = nullptr;
+  long guided_ = 0;
 };
 
 }  // namespace mapprior
