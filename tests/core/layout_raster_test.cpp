@@ -1,4 +1,5 @@
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/route.h"
 
 #include <gtest/gtest.h>
 
@@ -30,4 +31,22 @@ TEST(LayoutRaster, CropCopiesAndMarksOutsideAsNodata) {
   EXPECT_DOUBLE_EQ(c.geo.origin_x, 0.5);
   // 1 of the 6 valid pixels holds walkway.
   EXPECT_DOUBLE_EQ(c.class_fraction(static_cast<int>(LayoutClass::kWalkway)), 1.0 / 6.0);
+}
+
+TEST(LayoutRaster, RouteOnClassFractionByHand) {
+  // 20 x 4 px (10 m x 2 m), origin (0, 2): drivable in columns 0..9 (x 0..5 m) of every row.
+  LayoutRaster r(20, 4, GeoReference::local(0.0, 2.0));
+  for (int row = 0; row < 4; ++row)
+    for (int col = 0; col < 10; ++col) r.at(0, row, col) = 255;
+  // A route along y = 1 from x = 0 to 10: half of it on drivable area.
+  Route half(Polyline{{0.0, 1.0}, {10.0, 1.0}});
+  EXPECT_DOUBLE_EQ(route_on_class_fraction(r, half, 0), 0.5);
+  // From x = 0 to 4: all on; off the raster (x 10..20) counts as off.
+  EXPECT_DOUBLE_EQ(route_on_class_fraction(r, Route(Polyline{{0.0, 1.0}, {4.0, 1.0}}), 0), 1.0);
+  EXPECT_DOUBLE_EQ(route_on_class_fraction(r, Route(Polyline{{0.0, 1.0}, {20.0, 1.0}}), 0), 0.25);
+  // Nodata counts as off: mark columns 0..4 invalid.
+  r.valid().assign(r.plane_size(), 1);
+  for (int row = 0; row < 4; ++row)
+    for (int col = 0; col < 5; ++col) r.valid()[row * 20 + col] = 0;
+  EXPECT_DOUBLE_EQ(route_on_class_fraction(r, half, 0), 0.25);
 }

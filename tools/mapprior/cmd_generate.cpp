@@ -229,7 +229,10 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      {"canvas_chunks", canvas.chunk_count()},
                      {"canvas_bytes", canvas.memory_bytes()}};
   run["map"] = {{"width_px", map.width()}, {"height_px", map.height()},
-                {"resolution_m", map.geo.resolution}};
+                {"resolution_m", map.geo.resolution},
+                // The route-following check: share of the centre line on drivable area.
+                {"route_on_drivable",
+                 route_on_class_fraction(map, route, static_cast<int>(LayoutClass::kDrivable))}};
   run["timings"] = timings;
   const double km = route.length() / 1000.0;
   run["km_per_s"] = {{"sampling", km / std::max(1e-9, timings["sampling_s"].get<double>())},
@@ -237,6 +240,9 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      {"total", km / std::max(1e-9, timings["total_s"].get<double>())}};
   run["exports"] = rep.to_json();
   write_file_atomic(fs::path(a.out) / "run.json", run.dump(2) + "\n");
+  if (frontier.follow_route)
+    log::info() << "route centre line on drivable area: "
+                << 100.0 * run["map"]["route_on_drivable"].get<double>() << "%";
   log::info() << "generated " << km << " km (" << st.sampled << " tokens, " << st.windows
               << " windows) in " << timings["total_s"].get<double>() << " s -> " << a.out;
   if (a.json) std::cout << run.dump(2) << std::endl;

@@ -93,4 +93,11 @@ class LayoutRaster {
   std::vector<std::uint8_t> valid_;  // empty or width*height
 };
 
+// Fraction of the route's length whose centre line lies on class `cls` (value >= 128), sampled
+// every `spacing` metres; points off the raster or on nodata count as off. The route-following
+// check of `generate` (>= 95% on drivable area).
+class Route;
+double route_on_class_fraction(const LayoutRaster& map, const Route& route, int cls,
+                               double spacing = 0.5);
+
 }  // namespace mapprior
