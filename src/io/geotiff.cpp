@@ -34,6 +34,14 @@ std::string all_class_names() {
   return s;
 }
 
+// The tags this writer sets itself from the raster (see geotiff.h). Other MAPPRIOR_* keys in
+// raster.metadata (MAPPRIOR_SEED, MAPPRIOR_TOKEN_PX ... from generate) are written and read back
+// like any other key.
+bool reserved_tag(const std::string& k) {
+  return k == "MAPPRIOR_VERSION" || k == "MAPPRIOR_PROBABILITY" || k == "MAPPRIOR_CRS_OFFSET" ||
+         k == "MAPPRIOR_CLASS";
+}
+
 // GDAL metadata keys are NAME=VALUE lines: keep keys free of '=' and whitespace.
 std::string metadata_key(const std::string& key) {
   std::string k = key;
@@ -59,7 +67,7 @@ void set_georeference(GDALDataset* ds, const LayoutRaster& r, const fs::path& ta
 void set_metadata(GDALDataset* ds, const LayoutRaster& r, const std::vector<int>& classes) {
   for (const auto& [key, value] : r.metadata) {
     std::string k = metadata_key(key);
-    if (k.rfind("MAPPRIOR_", 0) == 0) continue;  // reserved, written below
+    if (reserved_tag(k)) continue;  // written below
     ds->SetMetadataItem(k.c_str(), value.c_str());
   }
   ds->SetMetadataItem("MAPPRIOR_VERSION", MAPPRIOR_VERSION);
@@ -315,7 +323,7 @@ LayoutRaster read_geotiff(const fs::path& path) {
     const char* value = CPLParseNameValue(md[i], &key);
     if (key && value) {
       std::string k(key);
-      if (k.rfind("MAPPRIOR_", 0) != 0 && k != "AREA_OR_POINT") r.metadata[k] = value;
+      if (!reserved_tag(k) && k != "AREA_OR_POINT") r.metadata[k] = value;
     }
     CPLFree(key);
   }

@@ -38,6 +38,8 @@ LayoutRaster sample_raster() {
   r.metadata["model"] = "mapprior-vq-v1";
   r.metadata["seed"] = "42";
   r.metadata["route"] = "berlin.geojson";
+  r.metadata["MAPPRIOR_TOKEN_PX"] = "16";  // generate's tags use the prefix too
+  r.metadata["MAPPRIOR_VERSION"] = "0.0.0-stale";  // reserved: the writer's own value wins
   return r;
 }
 
@@ -159,6 +161,7 @@ TEST(GeoTiff, RoundTripKeepsEverything) {
   EXPECT_TRUE(same_crs(b.geo.crs, kUtm33));
   EXPECT_EQ(b.metadata.at("model"), "mapprior-vq-v1");
   EXPECT_EQ(b.metadata.count("MAPPRIOR_VERSION"), 0u);
+  EXPECT_EQ(b.metadata.at("MAPPRIOR_TOKEN_PX"), "16");
 }
 
 TEST(GeoTiff, ProbabilityRasterIsFlaggedAndKeepsValues) {

@@ -32,7 +32,8 @@ struct GeoTiffOptions {
 // records exactly which pixels are mapped, because 0 is also the value of an absent class.
 // Reserved metadata tags: MAPPRIOR_VERSION, MAPPRIOR_PROBABILITY (1 = values are p * 255),
 // MAPPRIOR_CRS_OFFSET ("x y": the local frame's offset, so local coordinates round-trip) and,
-// for separate files, MAPPRIOR_CLASS.
+// for separate files, MAPPRIOR_CLASS: set from the raster, never from raster.metadata. Any other
+// key (MAPPRIOR_TOKEN_PX, MAPPRIOR_SEED ... included) round-trips through raster.metadata.
 
 // Writes raster.metadata as GDAL metadata tags (model, seed, route, version ...), band
 // descriptions = class names, CRS and geotransform from raster.geo. Throws OutputError.
