@@ -175,6 +175,25 @@ void LinearMmd::add_real(const float* w) { accumulate_on(sum_x_, w), ++n_x_; }
 void LinearMmd::add_generated(const std::uint8_t* w) { accumulate_on(sum_y_, w), ++n_y_; }
 void LinearMmd::add_generated(const float* w) { accumulate_on(sum_y_, w), ++n_y_; }
 
+void LinearMmd::add_real_of(const LinearMmd& o) {
+  if (o.dims_ != dims_) throw InputError("linear MMD: windows of different sizes");
+  for (std::size_t i = 0; i < dims_; ++i) sum_x_[i] += o.sum_x_[i];
+  n_x_ += o.n_x_;
+}
+
+double LinearMmd::value_unbiased() const {
+  if (n_x_ < 2 || n_y_ < 2)
+    throw InputError("linear MMD (unbiased): need at least 2 real and 2 generated windows (have " +
+                     std::to_string(n_x_) + " and " + std::to_string(n_y_) + ")");
+  double xx = 0, yy = 0, xy = 0, sx = 0, sy = 0;
+  for (std::size_t i = 0; i < dims_; ++i) {
+    const double a = sum_x_[i], b = sum_y_[i];
+    xx += a * a, yy += b * b, xy += a * b, sx += a, sy += b;
+  }
+  const double n = static_cast<double>(n_x_), m = static_cast<double>(n_y_);
+  return (xx - sx) / (n * (n - 1)) + (yy - sy) / (m * (m - 1)) - 2 * xy / (n * m);
+}
+
 double LinearMmd::value() const {
   if (!n_x_ || !n_y_)
     throw InputError("linear MMD: need at least one real and one generated window (have " +
@@ -195,7 +214,9 @@ void RbfMmdOptions::check() const {
   if (sigma2 < 0) throw InputError("RBF MMD: sigma2 must be >= 0 (0 = median heuristic)");
 }
 
-RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double sigma2) {
+RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double sigma2,
+                     const std::vector<int>* y_groups,
+                     std::vector<std::optional<RbfMmdResult>>* group_results) {
   const Eigen::Index n = x.cols(), m = y.cols(), N = n + m;
   if (n < 2 || m < 2)
     throw InputError("RBF MMD: need at least 2 windows in each set (have " + std::to_string(n) +
@@ -236,18 +257,52 @@ RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double 
     }
   }
   r.sigma2 = sigma2;
+  if (y_groups && static_cast<Eigen::Index>(y_groups->size()) != m)
+    throw InputError("RBF MMD: " + std::to_string(y_groups->size()) + " group ids for " +
+                     std::to_string(m) + " generated windows");
+  int groups = 0;
+  if (y_groups)
+    for (int g : *y_groups) groups = std::max(groups, g + 1);
+  auto group_of = [&](Eigen::Index i) { return (*y_groups)[static_cast<std::size_t>(i - n)]; };
+  // Per group: Σ k(y, y') over pairs inside the group, Σ k(x, y) over its samples, its size.
+  std::vector<double> g_kyy(groups, 0.0), g_kxy(groups, 0.0);
+  std::vector<Eigen::Index> g_m(groups, 0);
+  for (int g = 0; g < groups; ++g)
+    g_m[g] = std::count(y_groups->begin(), y_groups->end(), g);
   const double inv = 1.0 / (2.0 * sigma2);
   double kxx = 0, kyy = 0, kxy = 0;
   for (Eigen::Index j = 0; j < N; ++j)
     for (Eigen::Index i = j + 1; i < N; ++i) {
       const double k = std::exp(-d2(i, j) * inv);
-      if (i < n) kxx += k;          // both real (j < i < n)
-      else if (j >= n) kyy += k;    // both generated
-      else kxy += k;                // i generated, j real
+      if (i < n) {
+        kxx += k;  // both real (j < i < n)
+      } else if (j >= n) {  // both generated
+        kyy += k;
+        if (groups) {
+          const int g = group_of(i);
+          if (g >= 0 && g == group_of(j)) g_kyy[g] += k;
+        }
+      } else {  // i generated, j real
+        kxy += k;
+        if (groups && group_of(i) >= 0) g_kxy[group_of(i)] += k;
+      }
     }
   // Off-diagonal sums cover i < j once: Σ_{i≠j} = 2 × that.
-  r.mmd2 = 2 * kxx / (double(n) * (n - 1)) + 2 * kyy / (double(m) * (m - 1)) -
-           2 * kxy / (double(n) * m);
+  auto mmd2 = [n](double sxx, double syy, double sxy, Eigen::Index mm) {
+    return 2 * sxx / (double(n) * (n - 1)) + 2 * syy / (double(mm) * (mm - 1)) -
+           2 * sxy / (double(n) * mm);
+  };
+  r.mmd2 = mmd2(kxx, kyy, kxy, m);
+  if (group_results) {
+    group_results->assign(groups, std::nullopt);
+    for (int g = 0; g < groups; ++g) {
+      if (g_m[g] < 2) continue;
+      RbfMmdResult gr = r;
+      gr.n_generated = static_cast<std::size_t>(g_m[g]);
+      gr.mmd2 = mmd2(kxx, g_kyy[g], g_kxy[g], g_m[g]);
+      (*group_results)[g] = gr;
+    }
+  }
   return r;
 }
 
@@ -263,7 +318,7 @@ RbfMmd::RbfMmd(int classes, int height, int width, RbfMmdOptions options)
 }
 
 template <typename T>
-void RbfMmd::add(Set& set, const T* w) {
+void RbfMmd::add(Set& set, const T* w, int group) {
   ++set.seen;
   std::size_t slot = set.kept.size();
   const std::size_t cap = static_cast<std::size_t>(options_.max_windows);
@@ -281,18 +336,21 @@ void RbfMmd::add(Set& set, const T* w) {
       float* out = v.data() + (static_cast<std::size_t>(c) * ph + r / p) * pw;
       for (int x = 0; x < width_; ++x) out[x / p] += on(row[x]) ? scale : 0.0f;
     }
-  if (slot == set.kept.size())
+  if (slot == set.kept.size()) {
     set.kept.push_back(std::move(v));
-  else
+    set.group.push_back(group);
+  } else {
     set.kept[slot] = std::move(v);
+    set.group[slot] = group;
+  }
 }
 
-void RbfMmd::add_real(const std::uint8_t* w) { add(real_, w); }
-void RbfMmd::add_real(const float* w) { add(real_, w); }
-void RbfMmd::add_generated(const std::uint8_t* w) { add(generated_, w); }
-void RbfMmd::add_generated(const float* w) { add(generated_, w); }
+void RbfMmd::add_real(const std::uint8_t* w) { add(real_, w, -1); }
+void RbfMmd::add_real(const float* w) { add(real_, w, -1); }
+void RbfMmd::add_generated(const std::uint8_t* w, int group) { add(generated_, w, group); }
+void RbfMmd::add_generated(const float* w, int group) { add(generated_, w, group); }
 
-RbfMmdResult RbfMmd::result() const {
+RbfMmdResult RbfMmd::result(std::vector<std::optional<RbfMmdResult>>* groups) const {
   auto to_matrix = [&](const Set& s) {
     Eigen::MatrixXf m(static_cast<Eigen::Index>(dims_), static_cast<Eigen::Index>(s.kept.size()));
     for (std::size_t j = 0; j < s.kept.size(); ++j)
@@ -300,7 +358,8 @@ RbfMmdResult RbfMmd::result() const {
           Eigen::Map<const Eigen::VectorXf>(s.kept[j].data(), static_cast<Eigen::Index>(dims_));
     return m;
   };
-  return rbf_mmd(to_matrix(real_), to_matrix(generated_), options_.sigma2);
+  return rbf_mmd(to_matrix(real_), to_matrix(generated_), options_.sigma2,
+                 groups ? &generated_.group : nullptr, groups);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -415,14 +474,18 @@ cv::Mat to_mat(const BinaryMask& m) {
 
 // Thinning erodes open ends by about half the road width, which at a window border would cut
 // every road that leaves the window short. Thin a copy padded by replicating the border pixels
-// and crop it back, so roads that cross the border keep their skeleton up to it.
-BinaryMask thin_padded(const BinaryMask& m, int pad) {
+// and crop it back, so roads that cross the border keep their skeleton up to it. Spurs are pruned
+// (spur_px > 0) before cropping, where a road leaving the raster runs on through the padding and
+// so is no spur.
+BinaryMask thin_padded(const BinaryMask& m, int pad, double spur_px = 0) {
   pad = std::max(0, pad);
+  if (spur_px > 0) pad = std::max(pad, static_cast<int>(std::ceil(spur_px)) + 4);
   BinaryMask big(m.width + 2 * pad, m.height + 2 * pad);
   for (int r = 0; r < big.height; ++r)
     for (int c = 0; c < big.width; ++c)
       big.at(r, c) = m.at(std::clamp(r - pad, 0, m.height - 1), std::clamp(c - pad, 0, m.width - 1));
   BinaryMask t = zhang_suen_thin(big), out(m.width, m.height);
+  if (spur_px > 0) t = prune_spurs(t, spur_px);
   for (int r = 0; r < m.height; ++r)
     for (int c = 0; c < m.width; ++c) out.at(r, c) = t.at(r + pad, c + pad);
   return out;
@@ -510,6 +573,98 @@ int count_junctions(const BinaryMask& s) {
   return count_components(branch);
 }
 
+BinaryMask prune_spurs(const BinaryMask& s, double max_length_px) {
+  BinaryMask out(s.width, s.height);
+  for (std::size_t i = 0; i < s.data.size(); ++i) out.data[i] = s.data[i] ? 1 : 0;
+  if (!(max_length_px > 0) || s.data.empty()) return out;
+  const int W = s.width, H = s.height;
+  auto idx = [W](int r, int c) { return static_cast<std::size_t>(r) * W + c; };
+  auto on = [&](int r, int c) { return r >= 0 && r < H && c >= 0 && c < W && out.at(r, c); };
+  // Branch pixels (>= 3 neighbour runs, as count_junctions) and end points (a single run).
+  std::vector<std::uint8_t> branch(s.data.size(), 0), near_branch(s.data.size(), 0);
+  std::vector<std::pair<int, int>> ends;
+  int nb[8];
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c) {
+      if (!out.at(r, c)) continue;
+      neighbours(out, r, c, nb);
+      const int runs = transitions(nb);
+      if (runs >= 3) branch[idx(r, c)] = 1;
+      else if (runs == 1) ends.emplace_back(r, c);
+    }
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c)
+      if (branch[idx(r, c)])
+        for (int k = 0; k < 8; ++k)
+          if (on(r + kDr[k], c + kDc[k])) near_branch[idx(r + kDr[k], c + kDc[k])] = 1;
+  // Walk from each end point until a pixel next to a branch pixel: that walk is a spur. A walk
+  // that ends elsewhere (another end point, a fork without branch pixels) is no spur.
+  const double diag = std::sqrt(2.0);
+  std::vector<std::uint8_t> seen(s.data.size(), 0), remove(s.data.size(), 0);
+  std::vector<std::size_t> path;
+  for (auto [r, c] : ends) {
+    if (seen[idx(r, c)]) continue;  // the far end of a free-standing line already walked
+    path.clear();
+    double length = 0;
+    bool spur = false;
+    for (;;) {
+      seen[idx(r, c)] = 1;
+      path.push_back(idx(r, c));
+      if (near_branch[idx(r, c)]) {
+        spur = true;
+        length += 1;  // the step onto the junction
+        break;
+      }
+      // Unvisited neighbours; 4-neighbours first (a diagonal one beside a 4-neighbour is the
+      // same run, and joins the walk).
+      int next = -1;
+      for (int k : {0, 2, 4, 6, 1, 3, 5, 7}) {
+        const int rr = r + kDr[k], cc = c + kDc[k];
+        if (!on(rr, cc) || seen[idx(rr, cc)]) continue;
+        if (next < 0) next = k;
+        else if (!(k & 1) || std::abs(next - k) == 1 || (next == 0 && k == 7)) {
+          seen[idx(rr, cc)] = 1;  // the same run: part of the walk
+          path.push_back(idx(rr, cc));
+        } else {
+          next = -2;  // a fork without branch pixels: stop, no spur
+          break;
+        }
+      }
+      if (next < 0) break;
+      length += (next & 1) ? diag : 1.0;
+      r += kDr[next];
+      c += kDc[next];
+    }
+    if (spur && length < max_length_px)
+      for (std::size_t i : path) remove[i] = 1;
+  }
+  for (std::size_t i = 0; i < out.data.size(); ++i)
+    if (remove[i]) out.data[i] = 0;
+  return out;
+}
+
+BinaryMask fill_holes(const BinaryMask& mask, int max_area_px) {
+  BinaryMask out(mask.width, mask.height);
+  for (std::size_t i = 0; i < mask.data.size(); ++i) out.data[i] = mask.data[i] ? 1 : 0;
+  if (max_area_px <= 0 || mask.data.empty()) return out;
+  cv::Mat off(mask.height, mask.width, CV_8U), labels, stats, centroids;
+  for (int r = 0; r < mask.height; ++r)
+    for (int c = 0; c < mask.width; ++c) off.at<std::uint8_t>(r, c) = mask.at(r, c) ? 0 : 1;
+  // 4-connected background: the dual of the 8-connected foreground.
+  const int n = cv::connectedComponentsWithStats(off, labels, stats, centroids, 4, CV_32S);
+  std::vector<char> fill(n, 0);
+  for (int k = 1; k < n; ++k) {
+    const int x = stats.at<int>(k, cv::CC_STAT_LEFT), y = stats.at<int>(k, cv::CC_STAT_TOP);
+    const int w = stats.at<int>(k, cv::CC_STAT_WIDTH), h = stats.at<int>(k, cv::CC_STAT_HEIGHT);
+    const bool inside = x > 0 && y > 0 && x + w < mask.width && y + h < mask.height;
+    fill[k] = inside && stats.at<int>(k, cv::CC_STAT_AREA) <= max_area_px;
+  }
+  for (int r = 0; r < mask.height; ++r)
+    for (int c = 0; c < mask.width; ++c)
+      if (fill[labels.at<int>(r, c)]) out.at(r, c) = 1;
+  return out;
+}
+
 SeamLines SeamLines::every(int period, int height, int width, int offset) {
   if (period <= 0) throw InputError("seam lines: period must be > 0 px");
   SeamLines s;
@@ -538,9 +693,92 @@ std::optional<double> LayoutStats::crossings_per_km() const {
   if (road_km <= 0) return std::nullopt;
   return crossings / road_km;
 }
-std::optional<double> LayoutStats::seam_score() const {
-  if (!seam_border_pairs || !seam_interior_pairs || seam_interior_sum <= 0) return std::nullopt;
-  return (seam_border_sum / seam_border_pairs) / (seam_interior_sum / seam_interior_pairs);
+std::optional<double> LayoutStats::seam_score() const { return seams().score(); }
+
+SeamStats LayoutStats::seams() const {
+  SeamStats s;
+  s.border_sum = seam_border_sum;
+  s.interior_sum = seam_interior_sum;
+  s.border_pairs = seam_border_pairs;
+  s.interior_pairs = seam_interior_pairs;
+  return s;
+}
+
+std::optional<double> SeamStats::border_mean() const {
+  if (!border_pairs) return std::nullopt;
+  return border_sum / static_cast<double>(border_pairs);
+}
+std::optional<double> SeamStats::interior_mean() const {
+  if (!interior_pairs) return std::nullopt;
+  return interior_sum / static_cast<double>(interior_pairs);
+}
+std::optional<double> SeamStats::score() const {
+  if (!border_pairs || !interior_pairs || interior_sum <= 0) return std::nullopt;
+  return *border_mean() / *interior_mean();
+}
+void SeamStats::add(const SeamStats& o) {
+  border_sum += o.border_sum;
+  interior_sum += o.interior_sum;
+  border_pairs += o.border_pairs;
+  interior_pairs += o.interior_pairs;
+}
+
+std::vector<SeamStats> seam_stats_by_label(const std::uint8_t* planes, int height, int width,
+                                           const std::uint8_t* valid, const SeamLines& seams,
+                                           const std::int16_t* labels, int labels_count) {
+  const std::size_t n = plane_pixels(height, width);
+  std::vector<SeamStats> out(std::max(0, labels_count));
+  if (out.empty()) return out;
+  std::vector<char> border_row(height, 0), border_col(width, 0);
+  for (int r : seams.rows)
+    if (r >= 1 && r < height) border_row[r] = 1;
+  for (int c : seams.cols)
+    if (c >= 1 && c < width) border_col[c] = 1;
+  // Label of pixel i, or -1 when it is invalid or left out.
+  auto label = [&](std::size_t i) -> int {
+    if (valid && !valid[i]) return -1;
+    const int k = labels ? labels[i] : 0;
+    return k < labels_count ? k : -1;
+  };
+  for (int cl = 0; cl < kNumClasses; ++cl) {
+    const std::uint8_t* p = planes + cl * n;
+    for (int r = 0; r < height; ++r)
+      for (int c = 0; c < width; ++c) {
+        const std::size_t i = static_cast<std::size_t>(r) * width + c;
+        const int k = label(i);
+        if (k < 0) continue;
+        SeamStats& s = out[k];
+        if (c > 0 && label(i - 1) == k) {  // horizontal pair (r, c-1)-(r, c)
+          const double d = std::abs(int(p[i]) - int(p[i - 1])) / 255.0;
+          if (border_col[c]) s.border_sum += d, ++s.border_pairs;
+          else s.interior_sum += d, ++s.interior_pairs;
+        }
+        if (r > 0 && label(i - width) == k) {  // vertical pair (r-1, c)-(r, c)
+          const double d = std::abs(int(p[i]) - int(p[i - width])) / 255.0;
+          if (border_row[r]) s.border_sum += d, ++s.border_pairs;
+          else s.interior_sum += d, ++s.interior_pairs;
+        }
+      }
+  }
+  return out;
+}
+
+SeamStats seam_stats(const std::uint8_t* planes, int height, int width, const std::uint8_t* valid,
+                     const SeamLines& seams) {
+  return seam_stats_by_label(planes, height, width, valid, seams, nullptr, 1)[0];
+}
+
+void LayoutStatsOptions::check() const {
+  if (threshold < 1 || threshold > 255)
+    throw InputError("layout statistics: threshold must be in 1..255, got " +
+                     std::to_string(threshold));
+  if (border_pad < 0) throw InputError("layout statistics: border_pad must be >= 0 px");
+  if (!(spur_prune_m >= 0) || spur_prune_m > 100)
+    throw InputError("layout statistics: spur_prune_m must be in [0, 100] m (0 = no pruning), "
+                     "got " + std::to_string(spur_prune_m));
+  if (!(fill_holes_m2 >= 0))
+    throw InputError("layout statistics: fill_holes_m2 must be >= 0 m² (0 = no filling), got " +
+                     std::to_string(fill_holes_m2));
 }
 
 void LayoutStats::add(const LayoutStats& o) {
@@ -566,6 +804,7 @@ LayoutStats layout_stats(const std::uint8_t* planes, int height, int width,
                          const LayoutStatsOptions& options) {
   const std::size_t n = plane_pixels(height, width);
   if (!(resolution_m > 0)) throw InputError("layout statistics: resolution must be > 0 m");
+  options.check();
   LayoutStats s;
   s.rasters = 1;
   s.pixel_area_m2 = resolution_m * resolution_m;
@@ -585,7 +824,10 @@ LayoutStats layout_stats(const std::uint8_t* planes, int height, int width,
   {
     BinaryMask drivable = mask_of(static_cast<int>(LayoutClass::kDrivable));
     s.drivable_components = static_cast<std::uint64_t>(count_components(drivable));
-    BinaryMask skel = thin_padded(drivable, options.border_pad);
+    const int hole_px =
+        static_cast<int>(std::floor(options.fill_holes_m2 / s.pixel_area_m2 + 1e-9));
+    BinaryMask skel = thin_padded(fill_holes(drivable, hole_px), options.border_pad,
+                                  options.spur_prune_m / resolution_m);
     s.road_km = skeleton_length_px(skel) * km_per_px;
     s.junctions = static_cast<std::uint64_t>(count_junctions(skel));
   }
@@ -597,29 +839,11 @@ LayoutStats layout_stats(const std::uint8_t* planes, int height, int width,
       static_cast<std::uint64_t>(count_components(mask_of(static_cast<int>(LayoutClass::kPedCrossing))));
 
   if (!options.seams.empty()) {
-    std::vector<char> border_row(height, 0), border_col(width, 0);
-    for (int r : options.seams.rows)
-      if (r >= 1 && r < height) border_row[r] = 1;
-    for (int c : options.seams.cols)
-      if (c >= 1 && c < width) border_col[c] = 1;
-    for (int cl = 0; cl < kNumClasses; ++cl) {
-      const std::uint8_t* p = planes + cl * n;
-      for (int r = 0; r < height; ++r)
-        for (int c = 0; c < width; ++c) {
-          const std::size_t i = static_cast<std::size_t>(r) * width + c;
-          if (!ok(i)) continue;
-          if (c > 0 && ok(i - 1)) {  // horizontal pair (r, c-1)-(r, c)
-            const double d = std::abs(int(p[i]) - int(p[i - 1])) / 255.0;
-            if (border_col[c]) s.seam_border_sum += d, ++s.seam_border_pairs;
-            else s.seam_interior_sum += d, ++s.seam_interior_pairs;
-          }
-          if (r > 0 && ok(i - width)) {  // vertical pair (r-1, c)-(r, c)
-            const double d = std::abs(int(p[i]) - int(p[i - width])) / 255.0;
-            if (border_row[r]) s.seam_border_sum += d, ++s.seam_border_pairs;
-            else s.seam_interior_sum += d, ++s.seam_interior_pairs;
-          }
-        }
-    }
+    const SeamStats seam = seam_stats(planes, height, width, valid, options.seams);
+    s.seam_border_sum = seam.border_sum;
+    s.seam_interior_sum = seam.interior_sum;
+    s.seam_border_pairs = seam.border_pairs;
+    s.seam_interior_pairs = seam.interior_pairs;
   }
   return s;
 }
@@ -693,6 +917,14 @@ nlohmann::json to_json(const LayoutStats& s) {
   j["crossings_per_km"] = opt(s.crossings_per_km());
   j["seam_score"] = opt(s.seam_score());
   return j;
+}
+
+nlohmann::json to_json(const SeamStats& s) {
+  return {{"score", opt(s.score())},
+          {"border", opt(s.border_mean())},
+          {"interior", opt(s.interior_mean())},
+          {"border_pairs", s.border_pairs},
+          {"interior_pairs", s.interior_pairs}};
 }
 
 }  // namespace mapprior

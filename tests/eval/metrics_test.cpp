@@ -77,6 +77,63 @@ TEST(Mmd, LinearTwoPlusTwo) {
   EXPECT_DOUBLE_EQ(mmd.value(), 0.75);
 }
 
+// Unbiased linear MMD² = (‖Sx‖² − ΣSx)/(n(n−1)) + (‖Sy‖² − ΣSy)/(m(m−1)) − 2 Sx·Sy/(nm).
+// The sets of LinearTwoPlusTwo: Sx = [2,1,0,1], Sy (binarised) = [1,1,1,2]:
+//   (6 − 4)/2 + (7 − 5)/2 − 2·5/4 = 1 + 1 − 2.5 = −0.5
+// Per dimension, (x̄ − ȳ)² − x̄(1−x̄)/(n−1) − ȳ(1−ȳ)/(m−1): 0 + (0 − .25 − .25) + 0 + 0 = −0.5.
+// X = {[1,0], [1,1]}, Y = {[0,0], [0,1]}: Sx = [2,1], Sy = [0,1]: (5−3)/2 + 0 − 2·1/4 = 0.5,
+// while the biased value is ‖[1,.5] − [0,.5]‖² = 1.
+TEST(Mmd, LinearUnbiasedByHand) {
+  LinearMmd mmd(4);
+  const std::vector<std::uint8_t> x1 = {1, 0, 0, 1}, x2 = {1, 1, 0, 0};
+  const std::vector<float> y1 = {0.2f, 0.1f, 0.3f, 0.7f}, y2 = {0.5f, 0.9f, 0.6f, 0.51f};
+  mmd.add_real(x1.data());
+  EXPECT_THROW(mmd.value_unbiased(), InputError);  // needs 2 per set
+  mmd.add_real(x2.data());
+  mmd.add_generated(y1.data());
+  mmd.add_generated(y2.data());
+  EXPECT_DOUBLE_EQ(mmd.value_unbiased(), -0.5);
+
+  LinearMmd a(2), real_only(2), b(2);
+  const std::vector<std::uint8_t> p = {1, 0}, q = {1, 1}, r = {0, 0}, t = {0, 1};
+  a.add_real(p.data());
+  a.add_real(q.data());
+  a.add_generated(r.data());
+  a.add_generated(t.data());
+  EXPECT_DOUBLE_EQ(a.value(), 1.0);
+  EXPECT_DOUBLE_EQ(a.value_unbiased(), 0.5);
+  // The real windows of another accumulator count as if added here.
+  real_only.add_real(p.data());
+  real_only.add_real(q.data());
+  b.add_real_of(real_only);
+  b.add_generated(r.data());
+  b.add_generated(t.data());
+  EXPECT_EQ(b.real_count(), 2u);
+  EXPECT_DOUBLE_EQ(b.value_unbiased(), 0.5);
+}
+
+// Groups of generated samples give what a separate run with each group and the pooled σ² gives.
+// X = {0, 1}, Y = {3, 4 | 10, 11 | 20}, groups {0, 0, 1, 1, 2}: group 2 has one sample (n/a);
+// the -1 sample only counts overall.
+TEST(Mmd, RbfGroupsMatchSeparateRuns) {
+  Eigen::MatrixXf x(1, 2), y(1, 6);
+  x << 0, 1;
+  y << 3, 4, 10, 11, 20, 7;
+  const std::vector<int> groups = {0, 0, 1, 1, 2, -1};
+  std::vector<std::optional<RbfMmdResult>> per;
+  RbfMmdResult all = rbf_mmd(x, y, 0, &groups, &per);
+  EXPECT_DOUBLE_EQ(all.mmd2, rbf_mmd(x, y).mmd2);
+  ASSERT_EQ(per.size(), 3u);
+  ASSERT_TRUE(per[0] && per[1]);
+  EXPECT_FALSE(per[2].has_value());
+  EXPECT_NEAR(per[0]->mmd2, rbf_mmd(x, y.leftCols(2), all.sigma2).mmd2, 1e-12);
+  EXPECT_NEAR(per[1]->mmd2, rbf_mmd(x, y.middleCols(2, 2), all.sigma2).mmd2, 1e-12);
+  EXPECT_EQ(per[1]->n_generated, 2u);
+  EXPECT_DOUBLE_EQ(per[1]->sigma2, all.sigma2);
+  const std::vector<int> short_groups = {0, 0};
+  EXPECT_THROW(rbf_mmd(x, y, 0, &short_groups, &per), InputError);
+}
+
 // 1-D points X = {0, 1}, Y = {3, 4}, σ² = 1, k = exp(-d²/2).
 // Kxx: d²(0,1) = 1 -> Σ_{i≠j}/(2·1) = e^-0.5;  Kyy: d²(3,4) = 1 -> e^-0.5
 // Kxy: d² = 9, 16, 4, 9 -> (2e^-4.5 + e^-8 + e^-2) / 4
@@ -221,6 +278,112 @@ TEST(LayoutStats, PlusHasOneJunction) {
   EXPECT_EQ(count_junctions(zhang_suen_thin(ell)), 0);
 }
 
+// A hand-drawn skeleton, 30 x 12 px:
+//   row 5, cols 0..29: a road;  col 10, rows 2..4: a 3-px spur up;  col 20, rows 6..11: a 6-px
+//   branch down to the bottom edge;  row 9, cols 2..4: a free-standing 3-px line.
+// Branch pixels: (5,10) and (5,20) (neighbour runs W, E and N or S). Walks from the end points
+// to the first pixel beside a branch pixel, + 1 for the step onto it:
+//   spur (2,10) -> (4,10): 2 + 1 = 3 px;  branch down (11,20) -> (6,20): 5 + 1 = 6 px;
+//   left road (5,0) -> (5,9): 9 + 1 = 10 px;  right road (5,29) -> (5,21): 8 + 1 = 9 px;
+//   the free line (9,2) -> (9,4) meets no junction: never a spur. Road 11..19: no end point.
+// max 6: only the spur goes (6 is not < 6): 42 - 3 = 39 px, junction (5,10) is a plain road
+//   pixel again -> 1 junction. max 6.5: the branch down goes too -> 33 px, 0 junctions.
+// max 1000: every walk that meets a junction goes: 42 - 3 - 6 - 10 - 9 = 14 px.
+TEST(LayoutStats, PruneSpursByHand) {
+  BinaryMask s(30, 12);
+  for (int c = 0; c < 30; ++c) s.at(5, c) = 1;
+  for (int r = 2; r <= 4; ++r) s.at(r, 10) = 1;
+  for (int r = 6; r <= 11; ++r) s.at(r, 20) = 1;
+  for (int c = 2; c <= 4; ++c) s.at(9, c) = 1;
+  ASSERT_EQ(s.count(), 42u);
+  EXPECT_EQ(count_junctions(s), 2);
+  BinaryMask a = prune_spurs(s, 6.0);
+  EXPECT_EQ(a.count(), 39u);
+  for (int r = 2; r <= 4; ++r) EXPECT_EQ(a.at(r, 10), 0) << r;
+  EXPECT_EQ(a.at(5, 10), 1);
+  EXPECT_EQ(count_junctions(a), 1);
+  BinaryMask b = prune_spurs(s, 6.5);
+  EXPECT_EQ(b.count(), 33u);
+  EXPECT_EQ(count_junctions(b), 0);
+  EXPECT_EQ(b.at(9, 3), 1);  // no junction: kept
+  EXPECT_EQ(prune_spurs(s, 0).data, s.data);
+  BinaryMask c = prune_spurs(s, 1000);
+  EXPECT_EQ(c.count(), 14u);
+  EXPECT_EQ(c.at(5, 15), 1);  // between the two junctions
+  EXPECT_EQ(c.at(9, 2), 1);
+}
+
+// 8 x 7 mask, '.' = off. Holes (4-connected off regions not touching the border): (1,1), 1 px;
+// (1,4)-(1,5), 2 px; the 8-px ring in rows 3..5, cols 1..3 around the on pixel (4,2). The off
+// pixel (6,6) touches the border.
+// max 2: the 1 and 2 px holes fill (3 px); max 8: the 8 px hole too; max 0: nothing.
+TEST(LayoutStats, FillHolesByHand) {
+  BinaryMask m = mask_from({"########",
+                            "#.##..##",
+                            "########",
+                            "#...####",
+                            "#.#.####",
+                            "#...####",
+                            "######.#"});
+  const std::size_t on = m.count();
+  EXPECT_EQ(on, 56u - 1 - 2 - 8 - 1);
+  EXPECT_EQ(fill_holes(m, 0).data, m.data);
+  BinaryMask a = fill_holes(m, 2);
+  EXPECT_EQ(a.count(), on + 3);
+  EXPECT_EQ(a.at(1, 1), 1);
+  EXPECT_EQ(a.at(1, 5), 1);
+  EXPECT_EQ(a.at(3, 1), 0);
+  BinaryMask b = fill_holes(m, 8);
+  EXPECT_EQ(b.count(), on + 11);
+  EXPECT_EQ(b.at(6, 6), 0);  // on the border: never a hole
+  // Diagonal off pixels are separate 4-connected holes: each 1 px.
+  BinaryMask d = mask_from({"#####", "#.###", "##.##", "#####"});
+  EXPECT_EQ(fill_holes(d, 1).count(), 20u);
+}
+
+// A road with a row of pinholes along its middle (every 6 px) thins into a chain of loops, two
+// branch points each; filling holes of up to 4 m² (16 px) removes them.
+TEST(LayoutStats, PinholesAreFilledBeforeThinning) {
+  const int W = 90, H = 30, n = W * H;
+  std::vector<std::uint8_t> p(kNumClasses * n, 0);
+  for (int r = 10; r <= 20; ++r)
+    for (int c = 0; c < W; ++c) p[r * W + c] = 255;
+  for (int c = 6; c < W - 6; c += 6) p[15 * W + c] = 0;
+  LayoutStatsOptions raw;
+  raw.fill_holes_m2 = 0;
+  EXPECT_GE(layout_stats(p.data(), H, W, nullptr, 0.5, raw).junctions, 10u);
+  const LayoutStats filled = layout_stats(p.data(), H, W, nullptr, 0.5);
+  EXPECT_EQ(filled.junctions, 0u);
+  EXPECT_NEAR(filled.road_km, 0.0445, 1e-12);  // one line across: 89 px
+  EXPECT_DOUBLE_EQ(filled.area_fraction(0), (11.0 * W - 13) / n);  // the holes stay in the area
+}
+
+// layout_stats prunes before cropping the border padding: a 5-px-wide T stem that leaves the
+// raster after 5 px runs on through the padding and stays a junction. A 7 x 6 px bump on a
+// road's edge (a driveway stub) thins into a short side branch: a spur, pruned at 8 m (16 px).
+TEST(LayoutStats, SpurPruningKeepsRoadsLeavingTheRaster) {
+  const int W = 80, H = 40, n = W * H;
+  std::vector<std::uint8_t> t(kNumClasses * n, 0), bump(kNumClasses * n, 0);
+  for (int r = 0; r < H; ++r)
+    for (int c = 0; c < W; ++c) {
+      t[r * W + c] = (r >= 30 && r <= 34) || (c >= 38 && c <= 42 && r > 34) ? 255 : 0;
+      bump[r * W + c] = (r >= 18 && r <= 22) || (r >= 12 && r < 18 && c >= 38 && c <= 44) ? 255 : 0;
+    }
+  LayoutStatsOptions off;
+  off.spur_prune_m = 0;
+  EXPECT_EQ(layout_stats(t.data(), H, W, nullptr, 0.5).junctions, 1u);
+  EXPECT_EQ(layout_stats(t.data(), H, W, nullptr, 0.5, off).junctions, 1u);
+  const LayoutStats raw = layout_stats(bump.data(), H, W, nullptr, 0.5, off);
+  const LayoutStats pruned = layout_stats(bump.data(), H, W, nullptr, 0.5);
+  EXPECT_EQ(raw.junctions, 1u);
+  EXPECT_EQ(pruned.junctions, 0u);
+  EXPECT_LT(pruned.road_km, raw.road_km);
+  EXPECT_NEAR(pruned.road_km, 0.0395, 0.001);  // the 80-px road alone: 79 px
+  LayoutStatsOptions bad;
+  bad.spur_prune_m = -1;
+  EXPECT_THROW(layout_stats(bump.data(), H, W, nullptr, 0.5, bad), InputError);
+}
+
 // 60 x 20 raster. Drivable: rows 9..11, all 60 columns. Divider: rows 10..11, cols 5..44.
 // Zhang-Suen, divider: sub-iteration 1 removes all of row 11 (N·E·S = 0, E·S·W = 0, A = 1) and
 // the two row-10 corners (10,5) and (10,44); row 10 cols 6..43 stays (38 px, A = 2 inside,
@@ -261,8 +424,9 @@ TEST(LayoutStats, DividerLengthOnStraightRoad) {
   EXPECT_EQ(s.junctions, 0u);
   EXPECT_EQ(s.crossings, 2u);
   EXPECT_NEAR(*s.crossings_per_km(), 2 / 0.0295, 1e-6);
-  LayoutStatsOptions unpadded;
+  LayoutStatsOptions unpadded;  // spur pruning would raise the padding to the spur length
   unpadded.border_pad = 0;
+  unpadded.spur_prune_m = 0;
   EXPECT_NEAR(layout_stats(planes.data(), H, W, nullptr, 0.5, unpadded).road_km, 0.028, 1e-12);
 }
 
@@ -292,6 +456,45 @@ TEST(LayoutStats, SeamScore) {
   EXPECT_NEAR(*smooth.seam_score(), 1.0, 1e-12);
   EXPECT_NEAR(*jump.seam_score(), 15.0, 1e-12);
   EXPECT_FALSE(layout_stats(make(true)).seam_score().has_value());  // no seam lines given
+}
+
+// The jump raster of SeamScore (v = 100 + 4·(col mod 16), borders every 16 px), split by label:
+// label 0 = cols 0..31, label 1 = rows 0..31 of cols 32..63, the rest -1. Pairs across labels
+// do not count. Per class:
+//   label 0: horizontal 31 pairs x 64 rows, 64 across col 16 (Δ 60/255), 1920 inside (Δ 4/255);
+//            vertical 63 x 32, 96 across rows 16/32/48, 1920 inside (Δ 0)
+//            -> border 160 pairs, inside 3840: ratio (64·60/160) / (1920·4/3840) = 24/2 = 12
+//   label 1: horizontal 31 x 32 rows: 32 across col 48, 960 inside; vertical 31 x 32: 32 across
+//            row 16, 960 inside -> border 64, inside 1920: (32·60/64) / (960·4/1920) = 15
+TEST(SeamStats, ByLabelAndWholeMap) {
+  LayoutRaster r(64, 64, GeoReference::local(0, 32));
+  r.is_probability = true;
+  for (int row = 0; row < 64; ++row)
+    for (int col = 0; col < 64; ++col)
+      r.at(LayoutClass::kDrivable, row, col) = static_cast<std::uint8_t>(100 + 4 * (col % 16));
+  std::vector<std::int16_t> label(64 * 64, -1);
+  for (int row = 0; row < 64; ++row)
+    for (int col = 0; col < 64; ++col)
+      label[row * 64 + col] = col < 32 ? 0 : row < 32 ? 1 : -1;
+  const SeamLines seams = SeamLines::every(16, 64, 64);
+  auto by = seam_stats_by_label(r.data().data(), 64, 64, nullptr, seams, label.data(), 2);
+  ASSERT_EQ(by.size(), 2u);
+  EXPECT_EQ(by[0].border_pairs, 6u * 160);
+  EXPECT_EQ(by[0].interior_pairs, 6u * 3840);
+  EXPECT_NEAR(*by[0].score(), 12.0, 1e-12);
+  EXPECT_NEAR(*by[0].border_mean(), 64 * 60 / 255.0 / (6 * 160), 1e-12);
+  EXPECT_NEAR(*by[0].interior_mean(), 1920 * 4 / 255.0 / (6 * 3840), 1e-12);
+  EXPECT_EQ(by[1].border_pairs, 6u * 64);
+  EXPECT_NEAR(*by[1].score(), 15.0, 1e-12);
+  // The whole map: what layout_stats reports (SeamScore: 15).
+  SeamStats all = seam_stats(r.data().data(), 64, 64, nullptr, seams);
+  LayoutStatsOptions o;
+  o.seams = seams;
+  EXPECT_NEAR(*all.score(), 15.0, 1e-12);
+  EXPECT_EQ(all.border_pairs, layout_stats(r, o).seams().border_pairs);
+  nlohmann::json j = to_json(all);
+  EXPECT_NEAR(j["score"].get<double>(), 15.0, 1e-12);
+  EXPECT_FALSE(SeamStats{}.score().has_value());
 }
 
 TEST(LayoutStats, PoolsTotalsAndSkipsInvalid) {

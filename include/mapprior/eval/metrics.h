@@ -90,8 +90,17 @@ class LinearMmd {
   void add_real(const float* window);
   void add_generated(const std::uint8_t* window);
   void add_generated(const float* window);
+  // Adds the real windows of `other` (same dims), e.g. one real set shared by several generated.
+  void add_real_of(const LinearMmd& other);
   // Throws InputError when either set is empty.
   double value() const;
+  // Unbiased estimate of ‖E[X] − E[Y]‖² (the linear-kernel MMD² U-statistic):
+  //   (‖Sx‖² − Σ Sx) / (n(n−1)) + (‖Sy‖² − Σ Sy) / (m(m−1)) − 2 Sx·Sy / (nm),
+  // S = per-dimension on-counts (binary values, so Σ_i ‖x_i‖² = Σ Sx). Per dimension this is
+  // value()'s (x̄ − ȳ)² less x̄(1 − x̄)/(n − 1) and ȳ(1 − ȳ)/(m − 1): value() grows by about
+  // Σ p(1 − p) / n when a set is small, this does not. Can be slightly negative.
+  // Throws InputError when a set has fewer than 2 windows.
+  double value_unbiased() const;
   std::uint64_t real_count() const { return n_x_; }
   std::uint64_t generated_count() const { return n_y_; }
   std::size_t dims() const { return dims_; }
@@ -123,7 +132,13 @@ struct RbfMmdResult {
 // heuristic: σ² = median of ‖z_i − z_j‖² over all pairs i < j of the pooled set Z = X ∪ Y (mean of
 // the two middle values for an even count); if that median is 0, the mean of the non-zero
 // squared distances; if all are 0, σ² = 1 (then MMD² = 0).
-RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double sigma2 = 0);
+//
+// Groups (optional): y_groups[j] in [0, G) or -1 assigns generated sample j to a group (a stretch
+// of route, say), and group_results gets, per group g, the MMD² of X against the samples of g
+// alone, with the same σ² and from the same kernel matrix (nullopt when g has < 2 samples).
+RbfMmdResult rbf_mmd(const Eigen::MatrixXf& x, const Eigen::MatrixXf& y, double sigma2 = 0,
+                     const std::vector<int>* y_groups = nullptr,
+                     std::vector<std::optional<RbfMmdResult>>* group_results = nullptr);
 
 // Streams windows into rbf_mmd(): each window is binarised (as LinearMmd), then average-pooled by
 // options.pool per class plane (a 6x192x192 window becomes a 6x48x48 = 13824-vector in [0, 1]).
@@ -132,19 +147,22 @@ class RbfMmd {
   RbfMmd(int classes, int height, int width, RbfMmdOptions options = {});
   void add_real(const std::uint8_t* window);
   void add_real(const float* window);
-  void add_generated(const std::uint8_t* window);
-  void add_generated(const float* window);
-  // Throws InputError when a set has fewer than 2 windows.
-  RbfMmdResult result() const;
+  // group: see rbf_mmd(); -1 = no group.
+  void add_generated(const std::uint8_t* window, int group = -1);
+  void add_generated(const float* window, int group = -1);
+  // Throws InputError when a set has fewer than 2 windows. groups: per-group results (rbf_mmd()),
+  // one entry per group id up to the largest one added.
+  RbfMmdResult result(std::vector<std::optional<RbfMmdResult>>* groups = nullptr) const;
   std::size_t pooled_dims() const { return dims_; }
 
  private:
   struct Set {
     std::vector<std::vector<float>> kept;
+    std::vector<int> group;  // per kept window
     std::uint64_t seen = 0;
   };
   template <typename T>
-  void add(Set& set, const T* window);
+  void add(Set& set, const T* window, int group);
   int classes_, height_, width_;
   RbfMmdOptions options_;
   std::size_t dims_;
@@ -216,6 +234,19 @@ double skeleton_length_px(const BinaryMask& skeleton);
 int count_junctions(const BinaryMask& skeleton);
 // Connected components of on pixels with 8-connectivity (cv::connectedComponents).
 int count_components(const BinaryMask& mask);
+// Spur pruning. Take the branch pixels out of the skeleton (as count_junctions finds them): what
+// is left falls apart into 8-connected pieces. A piece that holds an end point of the skeleton (a
+// pixel whose neighbour ring has a single run of on pixels) and touches exactly one junction
+// (cluster of branch pixels) is a spur; it is removed when its length from the end point to the
+// junction (skeleton_length_px of the piece, plus 1 for the step onto the junction) is below
+// max_length_px. One pass: branches that only become spurs once others are gone stay, and so do
+// pieces between two junctions, loops and free-standing lines. Blob-shaped junction areas and
+// ragged road edges thin into such spurs, each adding a false branch point.
+BinaryMask prune_spurs(const BinaryMask& skeleton, double max_length_px);
+// Fills holes: 4-connected regions of off pixels that do not touch the raster border and have
+// at most max_area_px pixels. Pinholes in a road (a sliver between two carriageways that the
+// lane buffers miss, decoder noise) each thin into a loop with two branch points.
+BinaryMask fill_holes(const BinaryMask& mask, int max_area_px);
 
 // Tile or window borders: a value r in rows means the border between image rows r − 1 and r
 // (1 <= r < height); cols likewise.
@@ -226,16 +257,50 @@ struct SeamLines {
   static SeamLines every(int period, int height, int width, int offset = 0);
 };
 
+// The seam part of the layout statistics: Σ and count of |Δp| (p = value / 255, every class)
+// over 4-neighbour pixel pairs that straddle a seam line ("border") and over all other pairs
+// ("interior", inside tiles). Both pixels of a pair must be valid.
+struct SeamStats {
+  double border_sum = 0, interior_sum = 0;
+  std::uint64_t border_pairs = 0, interior_pairs = 0;
+  std::optional<double> border_mean() const;    // mean |Δp| across seams
+  std::optional<double> interior_mean() const;  // mean |Δp| inside tiles
+  // border_mean / interior_mean: 1 means seams are invisible, > 1 shows them. nullopt without
+  // pairs on either side or when the interior mean is 0.
+  std::optional<double> score() const;
+  void add(const SeamStats& other);
+};
+
+// planes: kNumClasses x height x width uint8; valid: height*width or null.
+SeamStats seam_stats(const std::uint8_t* planes, int height, int width, const std::uint8_t* valid,
+                     const SeamLines& seams);
+// The same, split by a label per pixel (height*width, -1 = left out): a pair counts towards
+// label k when both of its pixels have label k. Returns `labels_count` entries.
+std::vector<SeamStats> seam_stats_by_label(const std::uint8_t* planes, int height, int width,
+                                           const std::uint8_t* valid, const SeamLines& seams,
+                                           const std::int16_t* labels, int labels_count);
+
 struct LayoutStatsOptions {
   int threshold = 128;  // a uint8 class value >= threshold is on (p >= 0.5 for p * 255 maps)
   SeamLines seams;      // empty: no seam score
   // Skeletons are taken on a copy padded by this many px of replicated border, then cropped:
-  // without it, thinning shortens every road leaving the raster by about half its width.
+  // without it, thinning shortens every road leaving the raster by about half its width. Raised
+  // to the spur length (+ 4 px) when that is longer, so a road leaving the raster is no spur.
   int border_pad = 32;
+  // Drivable skeleton: prune spurs shorter than this many metres (prune_spurs) before measuring
+  // road length and counting junctions; about a road's half width. 0 = no pruning.
+  double spur_prune_m = 8.0;
+  // Drivable skeleton: fill holes of at most this many m² first (fill_holes; 4 m² = 16 px at
+  // 0.5 m/px, far below a traffic island). Area fractions and components use the mask as is.
+  // 0 = no filling.
+  double fill_holes_m2 = 4.0;
+  void check() const;  // throws InputError naming the field
 };
 
 // Road and divider lengths: skeletons (zhang_suen_thin on a border-padded copy, see
-// LayoutStatsOptions::border_pad) measured with skeleton_length_px. Junctions: count_junctions.
+// LayoutStatsOptions::border_pad) measured with skeleton_length_px; the drivable skeleton is
+// spur-pruned, after its pinholes are filled (LayoutStatsOptions::spur_prune_m, fill_holes_m2).
+// Junctions: count_junctions.
 // Raw totals, so statistics of many windows pool by add(); the per-km figures are ratios of the
 // pooled totals. Lengths are of skeletons, in km; areas in km².
 struct LayoutStats {
@@ -249,6 +314,7 @@ struct LayoutStats {
   std::uint64_t crossings = 0; // ped_crossing connected components
   // Seam: Σ and count of |Δp| (p = value / 255, every class) over 4-neighbour pixel pairs that
   // straddle a seam line, and over all other pairs (inside tiles). Both pixels must be valid.
+  // (The fields of SeamStats, see seams().)
   double seam_border_sum = 0, seam_interior_sum = 0;
   std::uint64_t seam_border_pairs = 0, seam_interior_pairs = 0;
   std::uint64_t rasters = 0;
@@ -262,6 +328,7 @@ struct LayoutStats {
   // Mean |Δp| across seams / mean |Δp| inside tiles: 1 means seams are invisible, > 1 shows
   // them. nullopt without seam lines or when the interior mean is 0.
   std::optional<double> seam_score() const;
+  SeamStats seams() const;
   void add(const LayoutStats& other);
 };
 
@@ -277,5 +344,6 @@ nlohmann::json to_json(const IoUResult& r);
 nlohmann::json to_json(const RbfMmdResult& r);
 nlohmann::json to_json(const EceResult& r);
 nlohmann::json to_json(const LayoutStats& s);
+nlohmann::json to_json(const SeamStats& s);  // border, interior (mean |Δp|), score, pair counts
 
 }  // namespace mapprior
