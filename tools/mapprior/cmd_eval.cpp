@@ -1,6 +1,7 @@
 // mapprior eval: metrics of DESIGN §7.
 //   eval stats MAP [--seam-every N]          layout statistics of a map (GeoTIFF or any source)
 //   eval compare --real A.mpw --generated B.mpw   linear + RBF MMD and statistics of both sets
+//   eval realism --generated DIR/map.tif --data D  (cmd_eval_realism.cpp)
 // `eval` is a parent command; each subcommand lives in its own register function below, so more
 // (recon, realism, refine) can be added beside them.
 #include <iomanip>
@@ -55,6 +56,12 @@ void register_eval_stats(CLI::App& eval, Registry& reg) {
                   "A class value (0..255) at or above this is on")
       ->capture_default_str()
       ->check(CLI::Range(1, 255));
+  cmd->add_option("--spur-prune", a->stats.spur_prune_m,
+                  "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--fill-holes", a->stats.fill_holes_m2,
+                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
+      ->capture_default_str();
   cmd->add_option("--seam-every", a->seam_every,
                   "Tile/window borders every N px (rows and columns) for the seam score; "
                   "0 = no seam score")
@@ -109,6 +116,12 @@ void register_eval_compare(CLI::App& eval, Registry& reg) {
       ->capture_default_str();
   cmd->add_option("--resolution", a->opt.resolution, "Metres per window pixel")
       ->capture_default_str();
+  cmd->add_option("--spur-prune", a->opt.stats.spur_prune_m,
+                  "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--fill-holes", a->opt.stats.fill_holes_m2,
+                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
+      ->capture_default_str();
   cmd->add_flag("--json", a->json, "Print JSON to stdout");
   reg.push_back({cmd, [a]() {
                    WindowComparison c = compare_windows(a->real, a->generated, a->opt);
@@ -138,8 +151,9 @@ void register_eval(CLI::App& app, Registry& reg) {
   eval->require_subcommand(1);
   register_eval_stats(*eval, reg);
   register_eval_compare(*eval, reg);
-  register_eval_recon(*eval, reg);  // cmd_eval_recon.cpp
-  // More subcommands (realism, refine) register here: declare
+  register_eval_recon(*eval, reg);    // cmd_eval_recon.cpp
+  register_eval_realism(*eval, reg);  // cmd_eval_realism.cpp
+  // More subcommands (refine) register here: declare
   // `void register_eval_<name>(CLI::App& eval, Registry& reg);` in commands.h, define it in its
   // own file, and call it on *eval.
 }

@@ -21,6 +21,7 @@ void register_render(CLI::App& app, Registry& reg);
 void register_dataset(CLI::App& app, Registry& reg);
 void register_eval(CLI::App& app, Registry& reg);
 void register_eval_recon(CLI::App& eval, Registry& reg);  // cmd_eval_recon.cpp
+void register_eval_realism(CLI::App& eval, Registry& reg);  // cmd_eval_realism.cpp
 void register_info(CLI::App& app, Registry& reg);
 void register_train(CLI::App& app, Registry& reg);
 void register_export(CLI::App& app, Registry& reg);
