@@ -13,6 +13,7 @@
 #include "mapprior/data/sumo_net.h"
 #include "mapprior/io/geotiff.h"
 #include "mapprior/io/png.h"
+#include "mapprior/io/route_io.h"
 
 namespace mapprior {
 
@@ -90,6 +91,7 @@ void RenderOptions::check() const {
                      ": must be in (0, 100] metres per pixel");
   if (!(read.margin >= 0)) throw InputError("margin must be >= 0 metres");
   if (max_side < 16) throw InputError("--max-side " + std::to_string(max_side) + ": must be >= 16");
+  chain.check();
 }
 
 nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
@@ -102,8 +104,12 @@ nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
   std::error_code ec;
   if (!fs::exists(input, ec)) throw InputError(input.string() + ": no such file; check the path");
   ensure_writable_dir(out_dir);  // before the (slow) read, so a bad --out fails fast
-  fs::path tif = out_dir / "map.tif", png = out_dir / "overview.png";
-  if (same_file(input, tif) || same_file(input, png))
+  fs::path tif = out_dir / "map.tif", png = out_dir / "overview.png",
+           route_json = out_dir / "route.geojson";
+  if (options.route_chain && detect_format(input) != MapFormat::kSumoNet)
+    throw InputError(input.string() + ": --route-chain needs a SUMO .net.xml (the chain follows "
+                                      "its edges)");
+  if (same_file(input, tif) || same_file(input, png) || same_file(input, route_json))
     throw InputError(input.string() + ": the input would be overwritten by the output; choose "
                                       "another --out directory");
 
@@ -113,6 +119,12 @@ nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
   log::info() << "read " << input.string() << ": " << r.width() << " x " << r.height() << " px ("
               << r.width() * r.geo.resolution << " m x " << r.height() * r.geo.resolution
               << " m) in " << secs(t0, t1) << " s";
+  Route chain;
+  if (options.route_chain) {  // before any output, so a net without roads leaves none
+    chain = longest_road_chain(parse_sumo_net(input), options.chain);
+    log::info() << "road chain: " << chain.length() << " m, " << chain.points().size()
+                << " points";
+  }
   write_geotiff(r, tif);
   auto t2 = clock::now();
   log::info() << "wrote " << tif.string() << " in " << secs(t1, t2) << " s";
@@ -132,6 +144,11 @@ nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
   nlohmann::json fr;
   for (int c = 0; c < kNumClasses; ++c) fr[class_name(c)] = r.class_fraction(c);
   j["class_fractions"] = fr;
+  if (options.route_chain) {
+    write_route_geojson(chain, r.geo, route_json);
+    j["route"] = route_json.string();
+    j["route_length_m"] = chain.length();
+  }
   j["seconds"] = {{"read", secs(t0, t1)}, {"geotiff", secs(t1, t2)}, {"overview", secs(t2, t3)}};
   return j;
 }

@@ -157,3 +157,29 @@ TEST(CliRender, GeoTiffWithWrongBandCount) {
   EXPECT_EQ(fs::file_size(tmp / "rgb.tif"), before);  // input untouched
 }
 }  // namespace
+
+namespace {
+// --route-chain: DIR/route.geojson along the net's longest straight-on road chain (lon/lat, as
+// the net has a CRS), beside map.tif, for eval realism; a source that is no SUMO net is refused
+// before anything is written.
+TEST(CliRender, RouteChainBesideTheMap) {
+  TempDir tmp;
+  fs::path out = tmp / "out";
+  CliRun r = run("render " + (kFixtures / "tiny_crossing.net.xml").string() + " --out " +
+                     out.string() + " --route-chain --json",
+                 tmp);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(entries(out), 3);
+  std::ifstream in(out / "route.geojson");
+  const std::string geojson((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_NE(geojson.find("LineString"), std::string::npos) << geojson;
+  EXPECT_NE(r.out.find("\"route_length_m\""), std::string::npos) << r.out;
+
+  CliRun t = run("render " + (out / "map.tif").string() + " --out " + (tmp / "o2").string() +
+                     " --route-chain",
+                 tmp);
+  EXPECT_EQ(t.code, 3) << t.err;
+  EXPECT_NE(t.err.find("--route-chain needs a SUMO"), std::string::npos) << t.err;
+  EXPECT_EQ(entries(tmp / "o2"), 0);
+}
+}  // namespace

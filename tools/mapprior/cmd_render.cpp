@@ -1,4 +1,5 @@
-// mapprior render IN --out DIR: a whole map source as DIR/overview.png and DIR/map.tif.
+// mapprior render IN --out DIR: a whole map source as DIR/overview.png and DIR/map.tif
+// (+ DIR/route.geojson with --route-chain).
 #include <iostream>
 #include <memory>
 
@@ -29,6 +30,12 @@ void register_render(CLI::App& app, Registry& reg) {
                 "SUMO nets: guess sidewalks and crossings with netconvert first (nets without "
                 "sidewalks, like Bologna acosta/pasubio)");
   cmd->add_option("--max-side", a->opt.max_side, "Longest side of overview.png in pixels")
+      ->capture_default_str();
+  cmd->add_flag("--route-chain", a->opt.route_chain,
+                "SUMO nets: also write DIR/route.geojson along the net's longest straight-on "
+                "road chain (for eval realism, as along a generated strip)");
+  cmd->add_option("--chain-max-turn", a->opt.chain.max_turn_deg,
+                  "Road chain: the largest heading change (degrees) it takes at a junction")
       ->capture_default_str();
   cmd->add_flag("--json", a->json, "Print a JSON summary (size, class fractions, timings)");
   reg.push_back({cmd, [a]() {

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/data/road_chain.h"
 
 namespace mapprior {
 
@@ -31,10 +32,15 @@ LayoutRaster read_map(const fs::path& path, const MapReadOptions& options = {});
 struct RenderOptions {
   MapReadOptions read;   // how the source is read
   int max_side = 4096;   // overview.png: longer side in pixels (downsampled, area-averaged)
+  // SUMO nets: also write out_dir/route.geojson, the net's longest straight-on road chain
+  // (data/road_chain.h), so eval realism can cut windows along it as along a generated strip.
+  bool route_chain = false;
+  RoadChainOptions chain;
   void check() const;    // throws InputError explaining what is wrong
 };
 
-// Renders a whole source as out_dir/overview.png and out_dir/map.tif (6-band GeoTIFF).
+// Renders a whole source as out_dir/overview.png and out_dir/map.tif (6-band GeoTIFF), and
+// out_dir/route.geojson with options.route_chain.
 // Checks out_dir is writable before reading; each file is written atomically. Returns a summary
 // (size, extent, class fractions, seconds per stage) for --json style output.
 nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
