@@ -50,6 +50,38 @@ void append_window(const LayoutRaster& src, int t, int threshold, std::vector<st
   }
 }
 
+void check_resolution(const LayoutRaster& map, const RealismOptions& o) {
+  if (std::abs(map.geo.resolution - o.compare.resolution) > 1e-9)
+    throw InputError("the map is " + std::to_string(map.geo.resolution) + " m/px but the real " +
+                     "windows are " + std::to_string(o.compare.resolution) +
+                     " m/px; resample the map first (gdalwarp -tr)");
+}
+
+// A size x size window centred on `centre` (metres), its rows turned by `angle` (radians,
+// counter-clockwise) from east; nearest-neighbour, so binary classes stay binary; pixels off the
+// map are nodata.
+LayoutRaster rotated_window(const LayoutRaster& map, const Vec2& centre, double angle, int size,
+                            double res) {
+  LayoutRaster w(size, size, GeoReference::local(0, 0, res));
+  w.valid().assign(w.plane_size(), 0);
+  const double ca = std::cos(angle), sa = std::sin(angle), half = size / 2.0;
+  for (int r = 0; r < size; ++r)
+    for (int c = 0; c < size; ++c) {
+      const double dx = (c + 0.5 - half) * res, dy = (half - r - 0.5) * res;
+      const Vec2 p = centre + Vec2(ca * dx - sa * dy, sa * dx + ca * dy);
+      const Eigen::Vector2d px = map.geo.world_to_pixel(p.x(), p.y());
+      const int mc = static_cast<int>(std::floor(px.x())),
+                mr = static_cast<int>(std::floor(px.y()));
+      if (mc < 0 || mr < 0 || mc >= map.width() || mr >= map.height() || !map.is_valid(mr, mc))
+        continue;
+      const std::size_t i = static_cast<std::size_t>(r) * size + c;
+      w.valid()[i] = 1;
+      for (int k = 0; k < kNumClasses; ++k)
+        w.plane(k)[i] = map.plane(k)[static_cast<std::size_t>(mr) * map.width() + mc];
+    }
+  return w;
+}
+
 double unmapped_fraction(const LayoutRaster& w) {
   if (w.valid().empty()) return 0.0;
   const auto off = std::count(w.valid().begin(), w.valid().end(), std::uint8_t{0});
@@ -130,12 +162,7 @@ void RealismOptions::check() const {
 CutWindows cut_route_windows(const LayoutRaster& map, const Route& route, int size_px,
                              const RealismOptions& o) {
   o.check();
-  if (std::abs(map.geo.resolution - o.compare.resolution) > 1e-9)
-    throw InputError("the map is " + std::to_string(map.geo.resolution) +
-                     " m/px but the real "
-                     "windows are " +
-                     std::to_string(o.compare.resolution) +
-                     " m/px; resample the map first (gdalwarp -tr)");
+  check_resolution(map, o);
   const double side = size_px * o.compare.resolution;  // metres
   if (route.length() + 1e-9 < side)
     throw InputError("the route is " + std::to_string(route.length()) +
@@ -149,7 +176,11 @@ CutWindows cut_route_windows(const LayoutRaster& map, const Route& route, int si
   out.size_px = size_px;
   std::uint64_t k = 0;
   for (double s0 = 0; s0 + side <= route.length() + 1e-9; s0 += o.stride, ++k) {
-    LayoutRaster w = straighten(map, route, s0, s0 + side, so);
+    const std::uint64_t h = mix(o.compare.seed * 0x100000001B3ull + k);
+    LayoutRaster w =
+        o.rotate ? rotated_window(map, route.point_at(s0 + side / 2),
+                                  (h >> 11) * 0x1.0p-53 * 2 * M_PI, size_px, o.compare.resolution)
+                 : straighten(map, route, s0, s0 + side, so);
     if (w.width() != size_px || w.height() != size_px)
       throw InputError("straightened window is " + std::to_string(w.width()) + "x" +
                        std::to_string(w.height()) + " px, expected " + std::to_string(size_px));
@@ -157,7 +188,7 @@ CutWindows cut_route_windows(const LayoutRaster& map, const Route& route, int si
       ++out.skipped_nodata;
       continue;
     }
-    const int t = o.dihedral ? static_cast<int>(mix(o.compare.seed * 0x100000001B3ull + k) & 7) : 0;
+    const int t = o.dihedral ? static_cast<int>(h & 7) : 0;
     append_window(w, t, o.compare.stats.threshold, out.values);
     out.centre_s.push_back(s0 + side / 2);
   }
@@ -166,12 +197,7 @@ CutWindows cut_route_windows(const LayoutRaster& map, const Route& route, int si
 
 CutWindows cut_grid_windows(const LayoutRaster& map, int size_px, const RealismOptions& o) {
   o.check();
-  if (std::abs(map.geo.resolution - o.compare.resolution) > 1e-9)
-    throw InputError("the map is " + std::to_string(map.geo.resolution) +
-                     " m/px but the real "
-                     "windows are " +
-                     std::to_string(o.compare.resolution) +
-                     " m/px; resample the map first (gdalwarp -tr)");
+  check_resolution(map, o);
   CutWindows out;
   out.size_px = size_px;
   std::uint64_t k = 0;
@@ -215,6 +241,8 @@ RealismResult evaluate_realism(const LayoutRaster& map, const Route* route,
   const int size_px = val.height();
   RealismResult r;
   r.mode = route && !o.grid ? "route" : "grid";
+  r.cut = r.mode == "grid" ? "grid" : o.rotate ? "rotated" : "straightened";
+  r.dihedral = o.dihedral;
   r.token_px = token_px_of(map, o);
 
   CutWindows cut = r.mode == "route" ? cut_route_windows(map, *route, size_px, o)
@@ -318,6 +346,8 @@ RealismResult evaluate_realism(const fs::path& map_path, const fs::path& route_p
 nlohmann::json to_json(const RealismResult& r) {
   nlohmann::json j;
   j["mode"] = r.mode;
+  j["cut"] = r.cut;
+  j["dihedral"] = r.dihedral;
   j["route_length_m"] =
       r.mode == "route" ? nlohmann::json(r.route_length_m) : nlohmann::json(nullptr);
   j["mmd_linear"] = r.generated.linear_mmd;

@@ -81,6 +81,30 @@ TEST(Realism, RouteWindowsByHand) {
                InputError);  // 10 m route, 16 m window
 }
 
+// --rotate: windows cut from the map itself, turned about their route point by a seeded angle.
+// The road is 5 m wide, so each 16 m window holds about 5 x 16 m of it at any angle (more near
+// the diagonals, where the band crosses the square's corners less).
+TEST(Realism, RotatedRouteWindows) {
+  const LayoutRaster map = strip_map();
+  RealismOptions o = small_options();
+  o.rotate = true;
+  CutWindows w = cut_route_windows(map, strip_route(), kSide, o);
+  EXPECT_EQ(w.count() + w.skipped_nodata, 12u);
+  int turned = 0;
+  for (std::uint64_t k = 0; k < w.count(); ++k) {
+    const std::uint8_t* d = w.values.data() + k * kValues;
+    std::size_t on = 0, row15 = 0;
+    for (int i = 0; i < kSide * kSide; ++i) on += d[i];
+    for (int c = 0; c < kSide; ++c) row15 += d[15 * kSide + c];
+    EXPECT_GE(on, 300u) << k;
+    EXPECT_LE(on, 10u * kSide * 3 / 2) << k;
+    turned += row15 < kSide;
+  }
+  EXPECT_GT(turned, 0);
+  CutWindows again = cut_route_windows(map, strip_route(), kSide, o);
+  EXPECT_EQ(again.values, w.values);  // seeded
+}
+
 TEST(Realism, GridWindowsSkipNodataAndEmpty) {
   const LayoutRaster map = strip_map();
   RealismOptions o = small_options();

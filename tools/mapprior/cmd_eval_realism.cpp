@@ -24,7 +24,8 @@ void print_table(const RealismResult& r, const std::string& map) {
   const LayoutStats& g = r.generated.generated_stats;
   const LayoutStats& v = r.generated.real_stats;
   const LayoutStats& t = r.floor.generated_stats;
-  std::printf("%s: %s mode, %llu windows (%llu skipped for nodata", map.c_str(), r.mode.c_str(),
+  std::printf("%s: %s mode (%s), %llu windows (%llu skipped for nodata", map.c_str(),
+              r.mode.c_str(), r.cut.c_str(),
               static_cast<unsigned long long>(r.generated.generated_windows),
               static_cast<unsigned long long>(r.skipped_nodata));
   if (r.mode == "grid")
@@ -107,6 +108,10 @@ void register_eval_realism(CLI::App& eval, Registry& reg) {
   cmd->add_flag("!--no-dihedral", a->opt.dihedral,
                 "Keep every window in the route's direction (default: one of the 8 "
                 "flips/rotations each, seeded, as the real windows have)");
+  cmd->add_flag("--rotate", a->opt.rotate,
+                "Cut each window from the map turned by a seeded random angle about its route "
+                "point, like the real windows, instead of from the straightened view (needs a "
+                "strip >= 136 m wide)");
   cmd->add_option("--segment", a->opt.segment_m, "Metres of route per drift stretch (per_5km)")
       ->capture_default_str();
   cmd->add_option("--token-px", a->opt.token_px,
@@ -123,9 +128,8 @@ void register_eval_realism(CLI::App& eval, Registry& reg) {
   cmd->add_option("--spur-prune", a->opt.compare.stats.spur_prune_m,
                   "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
       ->capture_default_str();
-  cmd->add_option(
-         "--fill-holes", a->opt.compare.stats.fill_holes_m2,
-         "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
+  cmd->add_option("--fill-holes", a->opt.compare.stats.fill_holes_m2,
+                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
       ->capture_default_str();
   cmd->add_flag("--json", a->json, "Print JSON to stdout");
   reg.push_back({cmd, [a]() {

@@ -36,6 +36,11 @@ struct RealismOptions {
   // Give each window one of the 8 flips/rotations of the square (seeded), as every real window
   // has: straightened windows all run along the route, real ones at every angle.
   bool dihedral = true;
+  // Route mode: instead of the straightened view, cut each window from the map itself, centred
+  // on the route and turned by a seeded uniform angle, as the real windows are (centred on a road
+  // pixel, any angle). Needs a strip at least window·√2 wide (136 m: generate --width 136) or
+  // the corners are nodata.
+  bool rotate = false;
   double segment_m = 5000;  // stretch of route for the drift figures (a last stretch shorter
                             // than half of this joins the one before)
   // Seam lines every token_px rows and columns of the map, from its first row and column (the
@@ -65,8 +70,8 @@ struct CutWindows {
 
 // Route mode: windows [s, s + size_px * resolution) of straighten(map, route) every
 // options.stride metres from s = 0 while the window fits on the route; half width = half the
-// window. Values >= options.compare.stats.threshold are on. map.geo.resolution must equal
-// options.compare.resolution.
+// window (options.rotate: the window of the same centre, turned). Values >=
+// options.compare.stats.threshold are on. map.geo.resolution must equal options.compare.resolution.
 CutWindows cut_route_windows(const LayoutRaster& map, const Route& route, int size_px,
                              const RealismOptions& options);
 // Grid mode: windows at columns and rows 0, size_px, 2 size_px ... that fit in the map.
@@ -79,7 +84,9 @@ struct RealismSegment {
 };
 
 struct RealismResult {
-  std::string mode;  // "route" or "grid"
+  std::string mode;      // "route" or "grid"
+  std::string cut;       // "straightened", "rotated" (RealismOptions::rotate) or "grid"
+  bool dihedral = true;  // windows got a seeded flip/rotation of the square
   double route_length_m = 0;
   int token_px = 16;
   std::uint64_t skipped_nodata = 0, skipped_drivable = 0;
@@ -103,7 +110,7 @@ RealismResult evaluate_realism(const fs::path& map_path, const fs::path& route_p
 // Keys: mmd_linear, mmd_linear_unbiased, mmd_rbf, rbf, stats {generated, real}, seam_score,
 // seam_border, seam_interior, token_px, floor {mmd_linear, mmd_linear_unbiased, mmd_rbf, rbf,
 // stats {train, val}, windows {train, val}}, per_5km [...], windows {generated, real, skipped_*},
-// mode, route_length_m.
+// mode, cut, dihedral, route_length_m.
 nlohmann::json to_json(const RealismResult& r);
 
 }  // namespace mapprior
