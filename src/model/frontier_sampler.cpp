@@ -67,6 +67,7 @@ void FrontierOptions::check() const {
   if (!(width > 0)) throw InputError("--width must be > 0 metres");
   if (width > 2000) throw InputError("--width must be <= 2000 metres");
   sampling.check();
+  if (!(guide_strength >= 0)) throw InputError("--guide-strength must be >= 0");
   if (tile < 1 || margin < 0 || tile - 2 * margin < 1)
     throw InputError("decoding tile (" + std::to_string(tile) + ") must exceed twice the margin (" +
                      std::to_string(margin) + ")");
@@ -238,10 +239,15 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
         const std::int64_t cell = rows[b].perm[t];
         auto it = cells_->find({rows[b].job->col0 + cell % n, rows[b].job->row0 + cell / n});
         if (it == cells_->end()) continue;
-        const torch::Tensor& ok = guide_.allowed(it->second);
-        if (!ok.any().item<bool>()) continue;
-        if (guided_logits.is_same(logits)) guided_logits = logits.clone();
-        guided_logits[b].masked_fill_(ok.logical_not(), -std::numeric_limits<float>::infinity());
+        if (guide_strength_ > 0) {
+          if (guided_logits.is_same(logits)) guided_logits = logits.clone();
+          guided_logits[b].add_(guide_.log_drivable(it->second), guide_strength_);
+        } else {
+          const torch::Tensor& ok = guide_.allowed(it->second);
+          if (!ok.any().item<bool>()) continue;
+          if (guided_logits.is_same(logits)) guided_logits = logits.clone();
+          guided_logits[b].masked_fill_(ok.logical_not(), -std::numeric_limits<float>::infinity());
+        }
         ++guided_;
       }
     }
@@ -439,6 +445,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
                        "`mapprior train route-guide` makes them)");
     cells = route_cells(route);
     cells_ = &cells;
+    guide_strength_ = opt.guide_strength;
   }
   guided_ = 0;
   struct Reset {

@@ -1,6 +1,7 @@
 #include "mapprior/model/route_guide.h"
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 #include <random>
 
@@ -126,22 +127,29 @@ RouteGuide::RouteGuide(CodeStats stats, double min_drivable)
     throw InputError("route guide: the drivable threshold must be in [0, 1]");
 }
 
-const torch::Tensor& RouteGuide::allowed(std::uint16_t cells) {
-  auto it = cache_.find(cells);
-  if (it != cache_.end()) return it->second;
+torch::Tensor RouteGuide::mean_drivable(std::uint16_t cells) const {
   const int s = stats_.sub;
   auto flat = stats_.drivable.view({stats_.drivable.size(0), s * s});
   std::vector<std::int64_t> bits;
   for (int i = 0; i < s * s; ++i)
     if (cells & (1u << i)) bits.push_back(i);
-  torch::Tensor ok;
-  if (bits.empty()) {
-    ok = stats_.count > 0;
-  } else {
-    auto mean = flat.index_select(1, torch::tensor(bits)).mean(1);
-    ok = (mean >= min_drivable_).logical_and(stats_.count > 0);
-  }
+  if (bits.empty()) return torch::ones({stats_.drivable.size(0)});
+  return flat.index_select(1, torch::tensor(bits)).mean(1);
+}
+
+const torch::Tensor& RouteGuide::allowed(std::uint16_t cells) {
+  auto it = cache_.find(cells);
+  if (it != cache_.end()) return it->second;
+  torch::Tensor ok = (mean_drivable(cells) >= min_drivable_).logical_and(stats_.count > 0);
   return cache_.emplace(cells, ok).first->second;
+}
+
+const torch::Tensor& RouteGuide::log_drivable(std::uint16_t cells) {
+  auto it = log_cache_.find(cells);
+  if (it != log_cache_.end()) return it->second;
+  torch::Tensor l = (mean_drivable(cells) + 0.01).log().masked_fill(
+      stats_.count == 0, -std::numeric_limits<float>::infinity());
+  return log_cache_.emplace(cells, l).first->second;
 }
 
 }  // namespace mapprior

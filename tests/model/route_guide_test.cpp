@@ -163,3 +163,11 @@ TEST(RouteGuide, FrontierKeepsOnlyAllowedCodesUnderTheRoute) {
   }
   EXPECT_GT(other, 0);
 }
+
+TEST(RouteGuide, LogDrivableByHand) {
+  RouteGuide g(hand_stats(), 0.5);
+  auto l = g.log_drivable(0b0011);  // means: code 0 1.0, code 1 0.5, code 2 unseen
+  EXPECT_NEAR(l[0].item<float>(), std::log(1.01f), 1e-6);
+  EXPECT_NEAR(l[1].item<float>(), std::log(0.51f), 1e-6);
+  EXPECT_TRUE(std::isinf(l[2].item<float>()) && l[2].item<float>() < 0);
+}

@@ -215,6 +215,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   run["sampling"] = {{"step_m", a.frontier.step},
                      {"width_m", a.frontier.width},
                      {"follow_route", frontier.follow_route},
+                     {"guide_strength", a.frontier.guide_strength},
                      {"temperature", a.frontier.sampling.temperature},
                      {"top_k", a.frontier.sampling.top_k},
                      {"top_p", a.frontier.sampling.top_p},
@@ -281,6 +282,10 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--min-drivable", a->min_drivable,
                   "Route following: the least mean drivable fraction a code needs under the route")
       ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--guide-strength", a->frontier.guide_strength,
+                  "Route following: 0 keeps only codes drivable under the route; > 0 adds this "
+                  "times log(drivable fraction) to the logits instead (softer)")
+      ->check(CLI::NonNegativeNumber);
   cmd->add_option("--temperature", a->frontier.sampling.temperature, "Sampling temperature");
   cmd->add_option("--top-k", a->frontier.sampling.top_k, "Keep the k most likely codes (0 = all)");
   cmd->add_option("--top-p", a->frontier.sampling.top_p, "Nucleus mass (1 = all)");

@@ -55,6 +55,10 @@ struct FrontierOptions {
   // Route following: tokens under the route's centre line keep only codes that are drivable
   // there (route_guide.h); needs FrontierSampler::set_route_guide.
   bool follow_route = false;
+  // 0: keep only the codes drivable under the route (a hard mask); > 0: add this times
+  // log(drivable fraction) to their logits instead, so a likely code that is less drivable
+  // can still win.
+  double guide_strength = 0.0;
   SamplingOptions sampling;   // temperature, top-k, top-p
   std::uint64_t seed = 1;     // the same seed, models and route give the same canvas
   int tile = 16;              // decoding tile side in tokens
@@ -147,6 +151,7 @@ class FrontierSampler {
   // While sample() follows a route: its cells, and the tokens sampled under them.
   const std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>* cells_ = nullptr;
   long guided_ = 0;
+  double guide_strength_ = 0.0;
 };
 
 }  // namespace mapprior

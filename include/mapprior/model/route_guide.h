@@ -53,11 +53,15 @@ class RouteGuide {
   // Codes whose mean drivable fraction over the sub-cells in `cells` (bit r * sub + c) is at
   // least min_drivable; never-seen codes are out. Cached per mask. All false when none passes.
   const torch::Tensor& allowed(std::uint16_t cells);
+  // Soft guidance: log(mean drivable fraction over `cells` + 0.01) per code ([K] float; -inf for
+  // never-seen codes), added to the logits times a strength. Cached per mask.
+  const torch::Tensor& log_drivable(std::uint16_t cells);
 
  private:
   CodeStats stats_;
   double min_drivable_ = 0.5;
-  std::map<std::uint16_t, torch::Tensor> cache_;
+  std::map<std::uint16_t, torch::Tensor> cache_, log_cache_;
+  torch::Tensor mean_drivable(std::uint16_t cells) const;
 };
 
 }  // namespace mapprior
