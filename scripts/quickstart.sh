@@ -1,16 +1,15 @@
 #!/usr/bin/env bash
-# The main job on a fresh Debian 12 machine: install what is missing, build, then
-#   1. build the training dataset from the real SUMO road networks (data/ds),
-#   2. render Berlin DRT as a GeoTIFF + overview PNG (out/berlin),
-#   3. write a contact sheet of training windows (out/preview-train.png).
-# Usage: scripts/quickstart.sh   (set THREADS=N to limit threads)
+# The main job on a fresh Debian 12 machine: install what is missing, build, then generate a
+# 30 km map along a curvy route with the shipped default models (the prior, the sampler and the
+# route guide in assets/models/) and export it: out/generate/map.tif (GeoTIFF layers),
+# overview.png, strips/*.png, flythrough.gif, map.glb (glTF), route.geojson and run.json.
+# Usage: scripts/quickstart.sh   (set THREADS=N to limit threads, SEED=S for another map)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash scripts/setup.sh
 bin=build/bin/mapprior
 threads=${THREADS:-0}
-$bin --threads "$threads" dataset build --out data/ds
-$bin --threads "$threads" render /usr/share/sumo/tools/game/DRT/osm.net.xml --out out/berlin
-$bin dataset preview --data data/ds --split train --out out/preview-train.png
-$bin dataset preview --data data/ds --split val --out out/preview-val.png
-echo "quickstart: done. See out/berlin/overview.png, out/berlin/map.tif and out/preview-*.png"
+seed=${SEED:-7}
+rm -rf out/generate
+$bin --threads "$threads" generate --length 30km --route curvy --seed "$seed" --out out/generate
+echo "quickstart: done. See out/generate/ (strips/, flythrough.gif, map.glb, map.tif, run.json)"

@@ -1,5 +1,7 @@
 #include "mapprior/model/checkpoint.h"
 
+#include "mapprior/model/transformer.h"
+
 #include <set>
 #include <sstream>
 
@@ -99,7 +101,22 @@ nlohmann::json read_model_card(const fs::path& path) {
   nlohmann::json out;
   auto kind = md.find(kKindKey);
   out["kind"] = kind == md.end() ? "unknown" : kind->second;
-  out["config"] = config_from_metadata(md, path).to_json();
+  if (out["kind"] == "sampler") {
+    auto it = md.find(kConfigKey);
+    if (it == md.end())
+      throw ModelError(path.string() + ": a sampler without its config ('" + kConfigKey + "')");
+    try {
+      out["config"] = TransformerConfig::from_json(nlohmann::json::parse(it->second)).to_json();
+    } catch (const nlohmann::json::exception& e) {
+      throw ModelError(path.string() + ": the sampler config is not valid JSON (" + e.what() + ")");
+    }
+  } else if (out["kind"] == "code_stats") {
+    out["config"] = nlohmann::json::object();
+    for (const char* k : {"prior_id", "sub", "windows"})
+      if (md.count(k)) out["config"][k] = md.at(k);
+  } else {
+    out["config"] = config_from_metadata(md, path).to_json();
+  }
   auto card = md.find(kCardKey);
   try {
     out["card"] = card == md.end() ? nlohmann::json::object() : nlohmann::json::parse(card->second);

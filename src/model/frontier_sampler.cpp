@@ -68,6 +68,7 @@ void FrontierOptions::check() const {
   if (width > 2000) throw InputError("--width must be <= 2000 metres");
   sampling.check();
   if (!(guide_strength >= 0)) throw InputError("--guide-strength must be >= 0");
+  if (sampling_threads < 0) throw InputError("--sampling-threads must be >= 0");
   if (tile < 1 || margin < 0 || tile - 2 * margin < 1)
     throw InputError("decoding tile (" + std::to_string(tile) + ") must exceed twice the margin (" +
                      std::to_string(margin) + ")");
@@ -299,6 +300,11 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
                                       const FrontierOptions& opt) {
   opt.check();
   const auto t0 = std::chrono::steady_clock::now();
+  struct Threads {
+    int before;
+    ~Threads() { torch::set_num_threads(before); }
+  } threads{torch::get_num_threads()};
+  if (opt.sampling_threads > 0) torch::set_num_threads(opt.sampling_threads);
   const double t = token_size();
   TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
   torch::Generator gen = make_generator(opt.seed);

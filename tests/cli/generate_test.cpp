@@ -267,3 +267,14 @@ TEST(Generate, FollowRouteUsesTheRouteGuide) {
   EXPECT_TRUE(has(other.err, "measured on prior")) << other.err;
   EXPECT_EQ(count_entries(tmp / "o"), 0);
 }
+
+TEST(Generate, InfoReadsSamplersAndRouteGuides) {
+  ASSERT_EQ(models().error, "");
+  TempDir tmp;
+  auto s = run_cli("info " + models().sampler.string(), tmp);
+  EXPECT_EQ(s.code, 0) << s.err;
+  EXPECT_TRUE(has(s.out, "sampler") && has(s.out, "n_embd")) << s.out;
+  auto g = run_cli("info " + models().guide.string(), tmp);
+  EXPECT_EQ(g.code, 0) << g.err;
+  EXPECT_TRUE(has(g.out, "code_stats") && has(g.out, "prior_id")) << g.out;
+}

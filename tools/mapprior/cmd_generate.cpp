@@ -295,6 +295,8 @@ void register_generate(CLI::App& app, Registry& reg) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--batch", a->frontier.batch, "Most windows per batched pass (with --segment)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--sampling-threads", a->frontier.sampling_threads,
+                  "Threads for autoregressive sampling (0 = --threads); decoding uses --threads");
   cmd->add_option("--tile", a->frontier.tile, "Decoding tile side in tokens");
   cmd->add_option("--margin", a->frontier.margin, "Tokens decoded around each tile and discarded");
   reg.push_back({cmd, [a, length]() {

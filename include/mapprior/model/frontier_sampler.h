@@ -52,6 +52,10 @@ struct FrontierOptions {
   // successor is then filled with both sides known (see sample()). 0 = one frontier.
   double segment = 0.0;
   int batch = 32;             // most windows in one transformer pass
+  // Threads for sampling (restored afterwards); 0 = leave LibTorch's setting. One is fastest on
+  // 2 cores: a batch-1 KV step is a chain of small gemv calls that a second thread only slows
+  // (docs/benchmarks.md, Sampler).
+  int sampling_threads = 1;
   // Route following: tokens under the route's centre line keep only codes that are drivable
   // there (route_guide.h); needs FrontierSampler::set_route_guide.
   bool follow_route = false;
