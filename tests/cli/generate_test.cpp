@@ -252,6 +252,18 @@ TEST(Generate, FollowRouteUsesTheRouteGuide) {
   EXPECT_GT(run["sampling"]["guided_tokens"].get<long>(), 0);
   EXPECT_EQ(run["models"]["route_guide"]["id"].get<std::string>().size(), 16u);
 
+  // --follow-route says the default explicitly; with --unconditional it is an input error.
+  auto both = run_cli("generate" + args + " --follow-route --unconditional --out " +
+                          (tmp / "both").string(),
+                      tmp);
+  EXPECT_EQ(both.code, 3) << both.err;
+  EXPECT_EQ(count_entries(tmp / "both"), 0);
+  auto expl = run_cli("generate" + args + " --follow-route --route-guide " +
+                          models().guide.string() + " --out " + (tmp / "e").string(),
+                      tmp);
+  ASSERT_EQ(expl.code, 0) << expl.err;
+  EXPECT_EQ(slurp(tmp / "e" / "map.tif"), slurp(tmp / "a" / "map.tif"));
+
   // No guide file: a model error that names the file and the command that makes it.
   auto missing = run_cli("generate" + args + " --route-guide " + (tmp / "none.safetensors").string() +
                              " --out " + (tmp / "m").string(),

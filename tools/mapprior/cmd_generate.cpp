@@ -41,6 +41,7 @@ struct GenerateArgs {
       (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "prior-codes.safetensors").string();
   std::string out;
   bool unconditional = false;
+  bool follow_route = false;  // the default; the flag only says so explicitly
   double min_drivable = 0.5;
   bool json = false;
   std::vector<std::string> formats = {"geotiff", "png", "gif", "gltf"};
@@ -138,6 +139,8 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      "sampler (--mode uncond) only so far");
   FrontierSampler fs(prior, sampler);  // ModelError when the codebooks differ
   const std::string prior_id = weights_id(a.prior), sampler_id = weights_id(a.sampler);
+  if (a.follow_route && a.unconditional)
+    throw InputError("--follow-route and --unconditional exclude each other; pass one");
   FrontierOptions frontier = a.frontier;
   frontier.follow_route = !a.unconditional;
   std::string guide_id;
@@ -269,6 +272,8 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_flag("--unconditional", a->unconditional,
                 "Run the pure prior along the route (the paper's mode); by default the route is "
                 "followed: tokens under its centre line keep only codes that are drivable there");
+  cmd->add_flag("--follow-route", a->follow_route,
+                "Keep a road on the route (the default; see --route-guide, --min-drivable)");
   cmd->add_option("--route-guide", a->route_guide,
                   "The prior's code statistics for route following (mapprior train route-guide)");
   cmd->add_option("--out,-o", a->out, "Output directory (created if missing)")->required();
