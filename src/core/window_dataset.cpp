@@ -190,4 +190,14 @@ const WindowRecord& WindowDataset::record(std::uint64_t index) const {
   return reinterpret_cast<const WindowRecord*>(map_ + records_offset_)[index];
 }
 
+void WindowDataset::require(int classes, int size, const std::string& who,
+                            const std::string& fix) const {
+  if (classes_ != classes || height_ != size || width_ != size)
+    throw InputError(path_.string() + ": windows are " + std::to_string(classes_) + " x " +
+                     std::to_string(height_) + " x " + std::to_string(width_) + " but " + who +
+                     " needs " + std::to_string(classes) + " x " + std::to_string(size) + " x " +
+                     std::to_string(size) + "; " + fix);
+  if (count_ == 0) throw InputError(path_.string() + ": the window file is empty");
+}
+
 }  // namespace mapprior

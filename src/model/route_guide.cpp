@@ -15,12 +15,8 @@ namespace mapprior {
 CodeStats measure_code_stats(VQAutoencoder& prior, const WindowDataset& ds, long max_windows,
                              std::uint64_t seed, int sub) {
   const PriorConfig& pc = prior->config();
-  if (ds.classes() != pc.in_channels || ds.height() != pc.image_size || ds.width() != pc.image_size)
-    throw InputError(ds.path().string() + ": windows are " + std::to_string(ds.classes()) + " x " +
-                     std::to_string(ds.height()) + " x " + std::to_string(ds.width()) +
-                     " but the prior takes " + std::to_string(pc.in_channels) + " x " +
-                     std::to_string(pc.image_size) + " x " + std::to_string(pc.image_size));
-  if (ds.size() == 0) throw InputError(ds.path().string() + ": the window file is empty");
+  ds.require(pc.in_channels, pc.image_size, "the prior",
+             "build the dataset with the prior's window size or pass the prior trained on it");
   const int n = pc.latent_size(), ppt = pc.image_size / n;
   if (sub < 1 || sub * sub > 16 || ppt % sub != 0)
     throw InputError("code stats: sub-cells per token side must divide " + std::to_string(ppt) +

@@ -231,12 +231,8 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   WindowDataset train(opt.data / "train.mpw");
   WindowDataset val(opt.data / "val.mpw");
   for (const WindowDataset* ds : {&train, &val}) {
-    if (ds->classes() != pc.in_channels || ds->height() != pc.image_size || ds->width() != pc.image_size)
-      throw InputError(ds->path().string() + ": windows are " + std::to_string(ds->classes()) + " x " +
-                       std::to_string(ds->height()) + " x " + std::to_string(ds->width()) +
-                       " but the prior takes " + std::to_string(pc.in_channels) + " x " +
-                       std::to_string(pc.image_size) + " x " + std::to_string(pc.image_size));
-    if (ds->size() == 0) throw InputError(ds->path().string() + ": the window file is empty");
+    ds->require(pc.in_channels, pc.image_size, "the prior " + opt.prior.string(),
+                "build the dataset with the prior's window size or pass the prior trained on it");
   }
   ensure_writable_dir(opt.out);
 

@@ -56,14 +56,8 @@ torch::Tensor batch_of(const WindowDataset& ds, const std::vector<std::int64_t>&
 }
 
 void check_dataset(const WindowDataset& ds, const PriorConfig& cfg) {
-  if (ds.classes() != cfg.in_channels || ds.height() != cfg.image_size ||
-      ds.width() != cfg.image_size)
-    throw InputError(ds.path().string() + ": windows are " + std::to_string(ds.classes()) + " x " +
-                     std::to_string(ds.height()) + " x " + std::to_string(ds.width()) +
-                     " but the model config needs " + std::to_string(cfg.in_channels) + " x " +
-                     std::to_string(cfg.image_size) + " x " + std::to_string(cfg.image_size) +
-                     "; build the dataset with that window size or change image_size");
-  if (ds.size() == 0) throw InputError(ds.path().string() + ": the window file is empty");
+  ds.require(cfg.in_channels, cfg.image_size, "the model config",
+             "build the dataset with that window size or change image_size");
 }
 
 // Everything a resumed run needs, beyond the networks.

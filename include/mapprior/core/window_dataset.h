@@ -72,6 +72,9 @@ class WindowDataset {
   void unpack(std::uint64_t index, std::uint8_t* out) const;  // 0 / 1
   void unpack(std::uint64_t index, float* out) const;         // 0.0 / 1.0
   const WindowRecord& record(std::uint64_t index) const;
+  // Throws InputError naming the file unless it holds at least one window of classes x size x
+  // size: "<file>: windows are C x H x W but <who> needs ...; <fix>".
+  void require(int classes, int size, const std::string& who, const std::string& fix) const;
 
  private:
   const std::uint8_t* window_bits(std::uint64_t index) const;
