@@ -101,7 +101,7 @@ TokenStrip strip_tokens(const Route& route, double width, double t) {
   const auto& arcs = route.arc_lengths();
   for (std::size_t i = 0; i + 1 < p.size(); ++i) {
     const Vec2 a = p[i], b = p[i + 1], ab = b - a;
-    const double len = std::sqrt(ab.squaredNorm());
+    const double len = ab.norm();
     const double len2 = ab.squaredNorm();
     const double x0 = std::min(a.x(), b.x()) - h, x1 = std::max(a.x(), b.x()) + h;
     const double y0 = std::min(a.y(), b.y()) - h, y1 = std::max(a.y(), b.y()) + h;
@@ -163,12 +163,21 @@ long FrontierSampler::sample_window(TokenCanvas& canvas, std::int64_t col0, std:
                                     const std::vector<std::uint8_t>& need,
                                     const SamplingOptions& sampling, torch::Generator& gen,
                                     long* fed) {
-  return sample_windows(canvas, {WindowJob{col0, row0, need}}, sampling, gen, fed);
+  return sample_windows(canvas, {WindowJob{col0, row0, need}}, sampling, gen, fed)[0];
 }
 
-long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
-                                     const SamplingOptions& sampling, torch::Generator& gen,
-                                     long* fed) {
+std::vector<long> FrontierSampler::sample_windows(TokenCanvas& canvas,
+                                                  const std::vector<WindowJob>& jobs,
+                                                  const SamplingOptions& sampling,
+                                                  torch::Generator& gen, long* fed) {
+  return sample_windows(canvas, jobs, sampling, gen, fed, nullptr);
+}
+
+std::vector<long> FrontierSampler::sample_windows(TokenCanvas& canvas,
+                                                  const std::vector<WindowJob>& jobs,
+                                                  const SamplingOptions& sampling,
+                                                  torch::Generator& gen, long* fed,
+                                                  Guidance* guidance) {
   c10::InferenceMode inference;
   const int n = window_;
   const std::size_t cells = static_cast<std::size_t>(n) * n;
@@ -176,15 +185,19 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
   // scan position it has to sample; windows with nothing to sample drop out.
   struct Row {
     const WindowJob* job;
+    long* sampled;  // this job's count in the result
     std::vector<std::int32_t> w, scan;
     std::vector<std::int64_t> perm;
     int order = 0;
     long last = -1;
   };
+  std::vector<long> sampled(jobs.size(), 0);
   std::vector<Row> rows;
-  for (const WindowJob& job : jobs) {
+  for (std::size_t j = 0; j < jobs.size(); ++j) {
+    const WindowJob& job = jobs[j];
     Row r;
     r.job = &job;
+    r.sampled = &sampled[j];
     r.w = canvas.window(job.col0, job.row0, n);
     std::vector<std::uint8_t> known(cells);
     for (std::size_t i = 0; i < cells; ++i) known[i] = r.w[i] != TokenCanvas::kUnknown;
@@ -197,7 +210,7 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
     }
     if (r.last >= 0) rows.push_back(std::move(r));
   }
-  if (rows.empty()) return 0;
+  if (rows.empty()) return sampled;
   const long B = static_cast<long>(rows.size());
   long end = 0;  // one past the last position any row samples
   for (const Row& r : rows) end = std::max(end, r.last + 1);
@@ -210,7 +223,7 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
   std::vector<std::int64_t> orders(B);
   for (long b = 0; b < B; ++b) orders[b] = rows[b].order;
   torch::Tensor logits = sampler_->start(cache, torch::tensor(orders));  // [B, K], predicts t = 0
-  long sampled = 0, t = 0;
+  long t = 0;
   while (t < end) {
     // The run [t, u) of positions no row has to sample is fed in one pass.
     long u = t;
@@ -234,22 +247,22 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
     // Some row samples position t: every row draws (one uniform each), the rows that know t
     // keep their code. Rows at a token under a followed route draw from the drivable codes.
     torch::Tensor guided_logits = logits;
-    if (cells_) {
+    if (guidance) {
       for (long b = 0; b < B; ++b) {
         if (!unknown_at(rows[b], t)) continue;
         const std::int64_t cell = rows[b].perm[t];
-        auto it = cells_->find({rows[b].job->col0 + cell % n, rows[b].job->row0 + cell / n});
-        if (it == cells_->end()) continue;
-        if (guide_strength_ > 0) {
+        auto it = guidance->cells->find({rows[b].job->col0 + cell % n, rows[b].job->row0 + cell / n});
+        if (it == guidance->cells->end()) continue;
+        if (guidance->strength > 0) {
           if (guided_logits.is_same(logits)) guided_logits = logits.clone();
-          guided_logits[b].add_(guide_.log_drivable(it->second), guide_strength_);
+          guided_logits[b].add_(guide_.log_drivable(it->second), guidance->strength);
         } else {
           const torch::Tensor& ok = guide_.allowed(it->second);
           if (!ok.any().item<bool>()) continue;
           if (guided_logits.is_same(logits)) guided_logits = logits.clone();
           guided_logits[b].masked_fill_(ok.logical_not(), -std::numeric_limits<float>::infinity());
         }
-        ++guided_;
+        ++guidance->guided;
       }
     }
     auto drawn = sample_logits(guided_logits, sampling, gen).contiguous();
@@ -259,7 +272,7 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
       Row& r = rows[b];
       if (unknown_at(r, t)) {
         r.scan[t] = static_cast<std::int32_t>(d[b]);
-        ++sampled;
+        ++*r.sampled;
       } else if (t <= r.last && fed) {
         ++*fed;
       }
@@ -278,11 +291,10 @@ long FrontierSampler::sample_windows(TokenCanvas& canvas, const std::vector<Wind
   return sampled;
 }
 
-std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> FrontierSampler::route_cells(
-    const Route& route) const {
+FrontierSampler::RouteCells FrontierSampler::route_cells(const Route& route) const {
   const double t = token_size();
   const int sub = guide_.empty() ? 4 : guide_.sub();
-  std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> cells;
+  RouteCells cells;
   const double L = route.length(), ds = t / sub / 4;
   for (double s = 0;; s += ds) {
     const Vec2 p = route.point_at(std::min(s, L));
@@ -402,6 +414,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
   auto overlaps = [&](const WindowJob& a, const WindowJob& b) {
     return std::abs(a.col0 - b.col0) < n && std::abs(a.row0 - b.row0) < n;
   };
+  Guidance guidance;  // set below when following the route
   auto run_lanes = [&](std::vector<Lane> lanes) {
     // Each round takes the pending window of every lane (up to opt.batch) whose rectangle does
     // not overlap one already taken this round (routes that come back on themselves); the others
@@ -429,41 +442,33 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
         from.push_back(i);
       }
       if (batch.empty()) break;
-      // A deferred window may have been filled meanwhile by the lane it waited for.
-      std::vector<char> counts(batch.size());
-      for (std::size_t k = 0; k < batch.size(); ++k) {
-        has[from[k]] = 0;
-        counts[k] = needs_sampling(batch[k]);
-      }
-      st.sampled += sample_windows(canvas, batch, opt.sampling, gen, &st.fed);
+      const std::vector<long> counts =
+          sample_windows(canvas, batch, opt.sampling, gen, &st.fed, guidance.cells ? &guidance : nullptr);
       ++st.passes;
       for (std::size_t k = 0; k < batch.size(); ++k) {
-        if (!counts[k]) continue;
+        has[from[k]] = 0;
+        // A deferred window may have been filled meanwhile by the lane it waited for.
+        if (counts[k] == 0) continue;
+        st.sampled += counts[k];
         ++st.windows;
         if (is_cleanup[from[k]]) ++st.cleanup_windows;
       }
     }
   };
-  std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> cells;
+  RouteCells cells;
   if (opt.follow_route) {
     if (guide_.empty())
       throw ModelError("route following needs the prior's code statistics (set_route_guide; "
                        "`mapprior train route-guide` makes them)");
     cells = route_cells(route);
-    cells_ = &cells;
-    guide_strength_ = opt.guide_strength;
+    guidance = {&cells, opt.guide_strength, 0};
   }
-  guided_ = 0;
-  struct Reset {
-    const std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>*& p;
-    ~Reset() { p = nullptr; }
-  } reset{cells_};
   run_lanes(build_lanes(false));
   if (pieces > 1) run_lanes(build_lanes(true));
   // Anything still unknown (a route that crowded its lanes out of each other): one frontier.
   run_lanes({Lane{-1.0, L + 2, centres.size(), 0, true}});
   bar.finish();
-  st.guided = guided_;
+  st.guided = guidance.guided;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }

@@ -128,9 +128,10 @@ class FrontierSampler {
   // Samples several windows in one batched pass (their token rectangles must not overlap: each
   // reads the canvas before any writes). Rows advance together; runs of positions known in every
   // row are fed at once. The same jobs and generator state give the same codes. Returns the
-  // tokens sampled; `fed` adds the known tokens fed as context.
-  long sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
-                      const SamplingOptions& sampling, torch::Generator& gen, long* fed = nullptr);
+  // tokens sampled per job; `fed` adds the known tokens fed as context.
+  std::vector<long> sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
+                                   const SamplingOptions& sampling, torch::Generator& gen,
+                                   long* fed = nullptr);
 
   // Decodes the strip's tiles one at a time, in row-major tile order, and hands each to `sink`
   // (for streaming). Unknown tokens in a tile's margin take the prior's empty-map code.
@@ -143,8 +144,9 @@ class FrontierSampler {
   std::int32_t empty_code() const { return empty_code_; }
   // The code statistics that route following uses (FrontierOptions::follow_route).
   void set_route_guide(RouteGuide guide) { guide_ = std::move(guide); }
-  // Which sub-cells (route_guide.h) of each token the route's centre line crosses.
-  std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t> route_cells(const Route& route) const;
+  // Which sub-cells (route_guide.h) of each token the route's centre line crosses, by (col, row).
+  using RouteCells = std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>;
+  RouteCells route_cells(const Route& route) const;
 
  private:
   VQAutoencoder prior_;
@@ -152,10 +154,16 @@ class FrontierSampler {
   int window_ = 0, ppt_ = 0;
   std::int32_t empty_code_ = 0;
   RouteGuide guide_;
-  // While sample() follows a route: its cells, and the tokens sampled under them.
-  const std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>* cells_ = nullptr;
-  long guided_ = 0;
-  double guide_strength_ = 0.0;
+
+  // Route following inside one sample(): the route's cells, the strength, and the tokens guided.
+  struct Guidance {
+    const RouteCells* cells = nullptr;
+    double strength = 0.0;
+    long guided = 0;
+  };
+  std::vector<long> sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
+                                   const SamplingOptions& sampling, torch::Generator& gen,
+                                   long* fed, Guidance* guidance);
 };
 
 }  // namespace mapprior
