@@ -15,6 +15,15 @@
 
 namespace mapprior::cli {
 
+void add_layout_stats_options(CLI::App* cmd, LayoutStatsOptions& stats) {
+  cmd->add_option("--spur-prune", stats.spur_prune_m,
+                  "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
+      ->capture_default_str();
+  cmd->add_option("--fill-holes", stats.fill_holes_m2,
+                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
+      ->capture_default_str();
+}
+
 namespace {
 
 void print_stats(const LayoutStats& s, const std::string& indent = "") {
@@ -56,12 +65,7 @@ void register_eval_stats(CLI::App& eval, Registry& reg) {
                   "A class value (0..255) at or above this is on")
       ->capture_default_str()
       ->check(CLI::Range(1, 255));
-  cmd->add_option("--spur-prune", a->stats.spur_prune_m,
-                  "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
-      ->capture_default_str();
-  cmd->add_option("--fill-holes", a->stats.fill_holes_m2,
-                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
-      ->capture_default_str();
+  add_layout_stats_options(cmd, a->stats);
   cmd->add_option("--seam-every", a->seam_every,
                   "Tile/window borders every N px (rows and columns) for the seam score; "
                   "0 = no seam score")
@@ -116,12 +120,7 @@ void register_eval_compare(CLI::App& eval, Registry& reg) {
       ->capture_default_str();
   cmd->add_option("--resolution", a->opt.resolution, "Metres per window pixel")
       ->capture_default_str();
-  cmd->add_option("--spur-prune", a->opt.stats.spur_prune_m,
-                  "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
-      ->capture_default_str();
-  cmd->add_option("--fill-holes", a->opt.stats.fill_holes_m2,
-                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
-      ->capture_default_str();
+  add_layout_stats_options(cmd, a->opt.stats);
   cmd->add_flag("--json", a->json, "Print JSON to stdout");
   reg.push_back({cmd, [a]() {
                    WindowComparison c = compare_windows(a->real, a->generated, a->opt);

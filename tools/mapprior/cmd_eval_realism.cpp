@@ -125,12 +125,7 @@ void register_eval_realism(CLI::App& eval, Registry& reg) {
       ->capture_default_str();
   cmd->add_option("--seed", a->opt.compare.seed, "Subsample and orientation seed")
       ->capture_default_str();
-  cmd->add_option("--spur-prune", a->opt.compare.stats.spur_prune_m,
-                  "Junctions and road length: prune skeleton spurs shorter than this (m; 0 = off)")
-      ->capture_default_str();
-  cmd->add_option("--fill-holes", a->opt.compare.stats.fill_holes_m2,
-                  "Junctions and road length: fill drivable holes up to this many m² (0 = off)")
-      ->capture_default_str();
+  add_layout_stats_options(cmd, a->opt.compare.stats);
   cmd->add_flag("--json", a->json, "Print JSON to stdout");
   reg.push_back({cmd, [a]() {
                    RealismResult r = evaluate_realism(a->map, a->route, a->data, a->opt);

@@ -8,6 +8,10 @@
 
 #include <CLI/CLI.hpp>
 
+namespace mapprior {
+struct LayoutStatsOptions;  // eval/metrics.h
+}
+
 namespace mapprior::cli {
 
 struct Command {
@@ -27,5 +31,9 @@ void register_train(CLI::App& app, Registry& reg);
 void register_export(CLI::App& app, Registry& reg);
 void register_train_sampler(CLI::App& train, Registry& reg);  // cmd_train_sampler.cpp
 void register_generate(CLI::App& app, Registry& reg);
+
+// --spur-prune and --fill-holes bound to layout statistics options (eval stats, compare,
+// realism; cmd_eval.cpp).
+void add_layout_stats_options(CLI::App* cmd, LayoutStatsOptions& stats);
 
 }  // namespace mapprior::cli
