@@ -102,14 +102,7 @@ nlohmann::json read_model_card(const fs::path& path) {
   auto kind = md.find(kKindKey);
   out["kind"] = kind == md.end() ? "unknown" : kind->second;
   if (out["kind"] == "sampler") {
-    auto it = md.find(kConfigKey);
-    if (it == md.end())
-      throw ModelError(path.string() + ": a sampler without its config ('" + kConfigKey + "')");
-    try {
-      out["config"] = TransformerConfig::from_json(nlohmann::json::parse(it->second)).to_json();
-    } catch (const nlohmann::json::exception& e) {
-      throw ModelError(path.string() + ": the sampler config is not valid JSON (" + e.what() + ")");
-    }
+    out["config"] = sampler_config_from_metadata(md, path).to_json();
   } else if (out["kind"] == "code_stats") {
     out["config"] = nlohmann::json::object();
     for (const char* k : {"prior_id", "sub", "windows"})

@@ -29,9 +29,7 @@ torch::Tensor apply_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
                                : torch::mv(lin->weight, x.reshape({in}));
   return y.view(sizes);
 }
-}  // namespace
 
-namespace {
 const char* kWhere = "sampler config: ";
 
 template <typename T>
@@ -314,16 +312,10 @@ void save_sampler(TokenTransformer& model, const std::filesystem::path& path,
   write_safetensors(st, path, dtype);
 }
 
-TokenTransformer load_sampler(const std::filesystem::path& path, std::string* mode) {
-  SafeTensors st = read_safetensors(path);
-  auto kind = st.metadata.find(kKindKey);
-  if (kind == st.metadata.end() || kind->second != "sampler")
-    throw ModelError(path.string() + ": this is " +
-                     (kind == st.metadata.end() ? std::string("not a mapprior model")
-                                                : "a '" + kind->second + "' model") +
-                     ", not a sampler; pass a sampler .safetensors (from `mapprior train sampler`)");
-  auto cfg_text = st.metadata.find(kConfigKey);
-  if (cfg_text == st.metadata.end())
+TransformerConfig sampler_config_from_metadata(const std::map<std::string, std::string>& metadata,
+                                               const std::filesystem::path& path) {
+  auto cfg_text = metadata.find(kConfigKey);
+  if (cfg_text == metadata.end())
     throw ModelError(path.string() + ": no '" + std::string(kConfigKey) + "' in the metadata; re-export it");
   TransformerConfig cfg;
   try {
@@ -334,6 +326,18 @@ TokenTransformer load_sampler(const std::filesystem::path& path, std::string* mo
   } catch (const ModelError& e) {
     throw ModelError(path.string() + ": " + e.what());
   }
+  return cfg;
+}
+
+TokenTransformer load_sampler(const std::filesystem::path& path, std::string* mode) {
+  SafeTensors st = read_safetensors(path);
+  auto kind = st.metadata.find(kKindKey);
+  if (kind == st.metadata.end() || kind->second != "sampler")
+    throw ModelError(path.string() + ": this is " +
+                     (kind == st.metadata.end() ? std::string("not a mapprior model")
+                                                : "a '" + kind->second + "' model") +
+                     ", not a sampler; pass a sampler .safetensors (from `mapprior train sampler`)");
+  const TransformerConfig cfg = sampler_config_from_metadata(st.metadata, path);
   if (mode) {
     auto m = st.metadata.find("mapprior_mode");
     *mode = m == st.metadata.end() ? "" : m->second;

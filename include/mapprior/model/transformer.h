@@ -14,6 +14,8 @@
 // order of the window (frontier_sampler.h), so the model knows in which order it reads the grid.
 // Optional features x ([B, F, window, window], at token resolution) are projected per cell and
 // concatenated channel-wise to the embedding of the input that predicts that cell.
+#include <map>
+#include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -143,5 +145,8 @@ void save_sampler(TokenTransformer& model, const std::filesystem::path& path,
                   StorageDtype dtype = StorageDtype::kF16);
 // Throws ModelError naming the file: missing, not a sampler, bad config or tensors.
 TokenTransformer load_sampler(const std::filesystem::path& path, std::string* mode = nullptr);
+// The checked config stored in a sampler file's metadata; ModelError naming `path` otherwise.
+TransformerConfig sampler_config_from_metadata(const std::map<std::string, std::string>& metadata,
+                                               const std::filesystem::path& path);
 
 }  // namespace mapprior
