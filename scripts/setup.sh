@@ -22,7 +22,7 @@ packages=(
   build-essential cmake pkg-config ninja-build
   libtorch-dev libopenblas0-openmp
   libeigen3-dev libopencv-dev
-  libgdal-dev gdal-bin python3-gdal
+  libgdal-dev gdal-bin python3-gdal python3-numpy
   libtinygltf-dev libcli11-dev libgif-dev libpugixml-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   sumo sumo-tools
