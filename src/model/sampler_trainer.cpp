@@ -27,8 +27,16 @@ namespace mapprior {
 
 void SamplerTrainOptions::check() const {
   auto fail = [](const std::string& m) { throw InputError(m); };
-  if (mode != "uncond")
-    fail("--mode " + mode + ": only 'uncond' can be trained so far (sketch guidance is not built)");
+  if (mode != "uncond" && mode != "refine")
+    fail("--mode " + mode + ": use uncond or refine (sketch guidance is not built)");
+  if (mode == "refine") {
+    if (preset != "camera" && preset != "lidar" && preset != "fused")
+      fail("--preset " + preset + ": use camera, lidar or fused");
+    if (!(output_loss >= 0)) fail("--output-loss must be >= 0 (0 turns it off)");
+    if (output_loss_windows < 1 || output_loss_windows > batch_size)
+      fail("--output-loss-windows must be in 1..--batch-size");
+    if (max_windows < 0) fail("--max-windows must be >= 0");
+  }
   if (prior.empty()) fail("--prior: give the frozen prior's .safetensors (mapprior train prior)");
   if (data.empty()) fail("--data: give the dataset directory (with train.mpw and val.mpw)");
   if (out.empty()) fail("--out: give a run directory for checkpoints and weights");
@@ -207,6 +215,7 @@ std::string weights_id(const fs::path& p) {
 
 SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   opt.check();
+  if (opt.mode == "refine") return train_refine(opt);
   torch::set_num_threads(thread_count());
   if (opt.device == "cuda" && !torch::cuda::is_available())
     throw InputError("--device cuda: no CUDA device is available to this LibTorch build; use "

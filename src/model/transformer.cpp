@@ -60,6 +60,9 @@ void TransformerConfig::check() const {
   if (feature_embd >= n_embd)
     fail("feature_embd must be smaller than n_embd (the rest embeds the token)");
   if (!(dropout >= 0 && dropout < 1)) fail("dropout must be in [0, 1)");
+  if (one_step && cond_length != z_length())
+    fail("a one_step model reads one condition token per cell: cond_length must be window^2 (" +
+         std::to_string(z_length()) + ")");
 }
 
 nlohmann::json TransformerConfig::to_json() const {
@@ -68,7 +71,7 @@ nlohmann::json TransformerConfig::to_json() const {
           {"cond_length", cond_length},     {"feature_channels", feature_channels},
           {"feature_embd", feature_embd},   {"n_layer", n_layer},
           {"n_head", n_head},               {"n_embd", n_embd},
-          {"dropout", dropout}};
+          {"dropout", dropout},             {"one_step", one_step}};
 }
 
 TransformerConfig TransformerConfig::from_json(const nlohmann::json& j) {
@@ -89,6 +92,7 @@ TransformerConfig TransformerConfig::from_json(const nlohmann::json& j) {
   get(j, "n_head", c.n_head);
   get(j, "n_embd", c.n_embd);
   get(j, "dropout", c.dropout);
+  get(j, "one_step", c.one_step);
   return c;
 }
 
@@ -104,7 +108,7 @@ TransformerConfig TransformerConfig::tiny() {
 }
 
 CausalSelfAttentionImpl::CausalSelfAttentionImpl(const TransformerConfig& cfg)
-    : n_head_(cfg.n_head) {
+    : n_head_(cfg.n_head), causal_(!cfg.one_step) {
   qkv_ = register_module("qkv", torch::nn::Linear(cfg.n_embd, 3 * cfg.n_embd));
   proj_ = register_module("proj", torch::nn::Linear(cfg.n_embd, cfg.n_embd));
   attn_drop_ = register_module("attn_drop", torch::nn::Dropout(cfg.dropout));
@@ -132,7 +136,7 @@ torch::Tensor CausalSelfAttentionImpl::forward(const torch::Tensor& x, torch::Te
   }
   const auto T = k.size(2);
   auto att = torch::matmul(q, k.transpose(-2, -1)) * (1.0 / std::sqrt(static_cast<double>(hd)));
-  if (n > 1) {
+  if (n > 1 && causal_) {
     // New position i (absolute past + i) sees keys j <= past + i.
     auto mask = torch::ones({n, T}, torch::TensorOptions().dtype(torch::kBool).device(x.device()))
                     .triu(past + 1);
@@ -221,10 +225,16 @@ torch::Tensor TokenTransformerImpl::embed_z(const torch::Tensor& inputs, long p0
   return x + pos_emb_(pos).unsqueeze(0) + seg_emb_(seg).unsqueeze(0);
 }
 
-torch::Tensor TokenTransformerImpl::embed_cond(const torch::Tensor& cond) {
+torch::Tensor TokenTransformerImpl::embed_cond(const torch::Tensor& cond,
+                                               const torch::Tensor& features) {
   const long B = cond.size(0), L = cond.size(1);
   auto x = cond_emb_(cond);
-  if (cfg_.feature_channels > 0) x = torch::cat({x, x.new_zeros({B, L, cfg_.feature_embd})}, -1);
+  if (cfg_.feature_channels > 0) {
+    auto f = features.defined()
+                 ? feat_proj_(features.flatten(2).transpose(1, 2).to(x.dtype()))  // [B, L, E]
+                 : x.new_zeros({B, L, cfg_.feature_embd});
+    x = torch::cat({x, f}, -1);
+  }
   auto pos = torch::arange(0, L, torch::TensorOptions().dtype(torch::kLong).device(cond.device()));
   auto seg = torch::ones({1}, pos.options());
   return x + pos_emb_(pos).unsqueeze(0) + seg_emb_(seg).unsqueeze(0);
@@ -244,9 +254,17 @@ torch::Tensor TokenTransformerImpl::run(torch::Tensor x, KVCache* cache) {
   return apply_linear(head_, ln_f_(x));
 }
 
+torch::Tensor TokenTransformerImpl::forward_one_step(const torch::Tensor& cond,
+                                                     const torch::Tensor& features) {
+  if (!cfg_.one_step) throw ModelError("sampler: forward_one_step() needs a one_step model");
+  check_inputs(cond.size(0), cond, features);
+  return run(embed_cond(cond.to(torch::kLong), features), nullptr);
+}
+
 torch::Tensor TokenTransformerImpl::forward(const torch::Tensor& z, const torch::Tensor& order,
                                             const torch::Tensor& cond,
                                             const torch::Tensor& features) {
+  if (cfg_.one_step) throw ModelError("sampler: a one_step model has no autoregressive forward()");
   const long B = z.size(0), N = z.size(1);
   if (z.dim() != 2 || N < 1 || N > cfg_.z_length())
     throw ModelError("sampler: z must be [B, N] with 1 <= N <= " + std::to_string(cfg_.z_length()));
@@ -262,6 +280,7 @@ torch::Tensor TokenTransformerImpl::forward(const torch::Tensor& z, const torch:
 torch::Tensor TokenTransformerImpl::start(KVCache& cache, const torch::Tensor& order,
                                           const torch::Tensor& cond,
                                           const torch::Tensor& features) {
+  if (cfg_.one_step) throw ModelError("sampler: a one_step model has no incremental decoding");
   const long B = order.size(0);
   check_inputs(B, cond, features);
   cache.clear();

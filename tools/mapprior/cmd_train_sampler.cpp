@@ -25,8 +25,10 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
   auto o = std::make_shared<SamplerTrainOptions>();
   auto prior = std::make_shared<std::string>(), data = std::make_shared<std::string>(),
        out = std::make_shared<std::string>(), config = std::make_shared<std::string>();
-  cmd->add_option("--mode", o->mode, "uncond (sketch guidance comes later)")
-      ->check(CLI::IsMember({"uncond"}));
+  cmd->add_option("--mode", o->mode,
+                  "uncond: the generate sampler; refine: T(z', x) for `mapprior refine`, trained "
+                  "on simulated perception (--preset) of the train windows")
+      ->check(CLI::IsMember({"uncond", "refine"}));
   cmd->add_option("--prior", *prior, "The frozen prior's .safetensors")->required();
   cmd->add_option("--data", *data, "Dataset directory with train.mpw and val.mpw")->required();
   cmd->add_option("--out", *out, "Run directory (created)")->required();
@@ -49,7 +51,23 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
   cmd->add_option("--val-batch", o->val_batch, "Sequences in the fixed validation batch");
   cmd->add_flag("--pixel-augment", o->pixel_augment,
                 "Also flip/rotate windows in pixel space before encoding (8x more encodings)");
-  reg.push_back({cmd, [o, prior, data, out, config] {
+  auto init = std::make_shared<std::string>();
+  cmd->add_option("--preset", o->preset, "refine: perception preset that makes y' (camera, lidar, fused)")
+      ->check(CLI::IsMember({"camera", "lidar", "fused"}));
+  cmd->add_flag("--one-step", o->one_step, "refine: the one-step variant (all tokens in one pass)");
+  cmd->add_flag("!--no-features", o->features, "refine: no features x (the ablation)");
+  cmd->add_option("--output-loss", o->output_loss,
+                  "refine: weight of L_out through the frozen decoder (0 = off, the ablation)")
+      ->check(CLI::NonNegativeNumber);
+  cmd->add_option("--output-loss-windows", o->output_loss_windows,
+                  "refine: sequences per batch that L_out decodes (its CPU cost)");
+  cmd->add_option("--init", *init,
+                  "refine: start from this unconditional sampler's weights (same size), for "
+                  "example assets/models/sampler-uncond.safetensors");
+  cmd->add_option("--max-windows", o->max_windows,
+                  "refine: train windows simulated up front (0 = all)");
+  reg.push_back({cmd, [o, prior, data, out, config, init] {
+                   o->init = *init;
                    reexec_with_passive_omp_wait();  // 3-4x faster on busy cores (omp_env.h)
                    o->prior = *prior;
                    o->data = *data;

@@ -20,7 +20,7 @@ namespace mapprior {
 namespace fs = std::filesystem;
 
 struct SamplerTrainOptions {
-  std::string mode = "uncond";   // uncond (sketch guidance is not built yet)
+  std::string mode = "uncond";   // uncond | refine (sketch guidance is not built yet)
   fs::path prior;                // the frozen prior's .safetensors
   fs::path data;                 // directory with train.mpw and val.mpw
   fs::path out;                  // run directory: checkpoint.pt, metrics.jsonl, sampler.safetensors
@@ -43,6 +43,15 @@ struct SamplerTrainOptions {
   // window (the encoder, not the transformer, dominates a CPU step until every window is cached).
   bool pixel_augment = false;
 
+  // --mode refine (refine.h): T(z', x) trained on simulated perception of the train windows.
+  std::string preset = "lidar";  // perception preset (core/perception.h) that makes y'
+  bool one_step = false;         // the one-step variant (all tokens from one pass)
+  bool features = true;          // the features x (false: the no-features ablation)
+  double output_loss = 1.0;      // lambda_out of L_out through the frozen decoder (0: ablation off)
+  int output_loss_windows = 4;   // sequences of each batch that L_out decodes (the CPU cost)
+  fs::path init;                 // an unconditional sampler to start from (shared shapes copied)
+  long max_windows = 0;          // train windows simulated and encoded up front; 0 = all
+
   void check() const;  // throws InputError naming the option and the fix
 };
 
@@ -58,6 +67,8 @@ struct SamplerTrainResult {
 };
 
 SamplerTrainResult train_sampler(const SamplerTrainOptions& opt);
+// --mode refine; train_sampler() calls it (refine_trainer.cpp).
+SamplerTrainResult train_refine(const SamplerTrainOptions& opt);
 
 // A short id of a weights file (FNV-1a 64 of its bytes, 16 hex digits): changes with the weights.
 // Throws InputError when the file cannot be read.

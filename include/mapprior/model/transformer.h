@@ -35,6 +35,10 @@ struct TransformerConfig {
   int n_head = 8;
   int n_embd = 256;
   float dropout = 0.1f;      // attention, residual and embedding dropout (training only)
+  // One-step refine (DESIGN §3): no autoregression. The sequence is the window x window condition
+  // tokens only (each with its cell's features), attention is bidirectional, and the output at
+  // cell p is the logits of z_p. Needs cond_length == window^2.
+  bool one_step = false;
 
   int z_length() const { return window * window; }
   int sequence_length() const { return cond_length + z_length(); }  // positions in one pass
@@ -66,6 +70,7 @@ class CausalSelfAttentionImpl : public torch::nn::Module {
 
  private:
   int n_head_;
+  bool causal_;
   torch::nn::Linear qkv_{nullptr}, proj_{nullptr};
   torch::nn::Dropout attn_drop_{nullptr}, resid_drop_{nullptr};
 };
@@ -105,13 +110,18 @@ class TokenTransformerImpl : public torch::nn::Module {
   torch::Tensor step(KVCache& cache, const torch::Tensor& token, long t);
   torch::Tensor extend(KVCache& cache, const torch::Tensor& tokens, long t);
 
+  // One-step models only: logits [B, N, vocab] of every z_p from cond [B, N] (raster order) and
+  // the features, in one bidirectional pass.
+  torch::Tensor forward_one_step(const torch::Tensor& cond, const torch::Tensor& features = {});
+
   const TransformerConfig& config() const { return cfg_; }
 
  private:
   // Embeds z inputs (start token or codes) at z positions [p0, p0 + n): token + position +
   // segment, with the features of the cells they predict concatenated.
   torch::Tensor embed_z(const torch::Tensor& inputs, long p0, const torch::Tensor& features);
-  torch::Tensor embed_cond(const torch::Tensor& cond);
+  // Condition tokens at positions [0, L); one-step models concatenate each cell's features.
+  torch::Tensor embed_cond(const torch::Tensor& cond, const torch::Tensor& features = {});
   torch::Tensor run(torch::Tensor x, KVCache* cache);  // blocks + final LayerNorm + head
   void check_inputs(long batch, const torch::Tensor& cond, const torch::Tensor& features) const;
 
