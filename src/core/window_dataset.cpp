@@ -132,7 +132,10 @@ WindowDataset::WindowDataset(const fs::path& path) : path_(path) {
   if (h.window_bytes != bytes_for(static_cast<int>(h.classes), static_cast<int>(h.height),
                                   static_cast<int>(h.width)))
     fail("window size does not match its dimensions");
-  if (h.count > (map_size_ / h.window_bytes) || h.data_offset < sizeof(Header) ||
+  // Bounded before adding: offsets whose sums wrap around 2^64 would otherwise pass and put the
+  // windows outside the mapping.
+  if (h.data_offset < sizeof(Header) || h.data_offset > map_size_ ||
+      h.count > (map_size_ - h.data_offset) / h.window_bytes ||
       h.records_offset != h.data_offset + h.count * h.window_bytes ||
       h.records_offset + h.count * sizeof(WindowRecord) != map_size_)
     fail("truncated or inconsistent (file size does not match its header)");

@@ -74,3 +74,27 @@ TEST(WindowDataset, RejectsTruncatedAndForeignFiles) {
   EXPECT_THROW(WindowDataset(tmp / "text.mpw"), InputError);
   EXPECT_THROW(WindowDataset(tmp / "missing.mpw"), InputError);
 }
+
+// Found by fuzz/window_header_fuzz.cpp: a data_offset near 2^64 made data_offset + count *
+// window_bytes wrap to a records_offset that matched the file size, so the header passed and
+// unpack() read before the start of the mapping.
+TEST(WindowDataset, RejectsOffsetsThatWrapAround) {
+  mapprior_test::TempDir tmp;
+  const std::uint64_t count = 5, window_bytes = 12, size = 100;  // 6 x 4 x 4 windows
+  const std::uint64_t records = size - 16 * count, data = records - count * window_bytes;  // wraps
+  std::string b = "MPWIN001";
+  auto put = [&](std::uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) b += static_cast<char>(v >> (8 * i));
+  };
+  put(1, 4), put(6, 4), put(4, 4), put(4, 4);
+  put(count, 8), put(data, 8), put(records, 8), put(window_bytes, 8);
+  b.resize(size, '\0');
+  std::ofstream(tmp / "wrap.mpw", std::ios::binary) << b;
+  try {
+    WindowDataset bad(tmp / "wrap.mpw");
+    FAIL() << "header with a wrapped data_offset accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("wrap.mpw: truncated or inconsistent"), std::string::npos)
+        << e.what();
+  }
+}
