@@ -177,12 +177,17 @@ SafeTensors read_safetensors(const fs::path& path) {
     e.dtype = by_name(v["dtype"].get<std::string>());
     if (!e.dtype) throw bad(path, where + ": unsupported dtype " + v["dtype"].dump());
     if (!v["shape"].is_array()) throw bad(path, where + ": shape is not an array");
+    constexpr std::uint64_t kMaxElements = 1ull << 40;
     std::uint64_t numel = 1;
     for (const auto& s : v["shape"]) {
       if (!s.is_number_unsigned()) throw bad(path, where + ": shape " + v["shape"].dump() + " is not a list of sizes");
-      e.shape.push_back(s.get<int64_t>());
-      numel *= s.get<std::uint64_t>();
-      if (numel > (1ull << 40)) throw bad(path, where + ": shape is implausibly large");
+      // Checked before multiplying: a size past int64 or a product that wraps around 2^64 (with
+      // a 0 elsewhere in the shape) would pass and make torch::empty throw c10::Error.
+      const std::uint64_t n = s.get<std::uint64_t>();
+      if (n > kMaxElements || (n != 0 && numel > kMaxElements / n))
+        throw bad(path, where + ": shape is implausibly large");
+      e.shape.push_back(static_cast<int64_t>(n));
+      numel *= n;
     }
     const auto& off = v["data_offsets"];
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() ||

@@ -319,6 +319,28 @@ TEST(SafeTensors, BadFilesGiveModelErrors) {
   EXPECT_EQ(read_file(good), bytes);  // the input is untouched
 }
 
+// Found by fuzz/safetensors_header_fuzz.cpp: a size past int64 (next to a 0) or sizes whose
+// product wraps around 2^64 passed the size check, and torch::empty threw c10::Error, which no
+// caller catches.
+TEST(SafeTensors, HugeShapesAreModelErrorsNotTorchErrors) {
+  TempDir dir;
+  auto write = [&](const std::string& name, const std::string& shape) {
+    const std::string h =
+        "{\"t\":{\"dtype\":\"U8\",\"shape\":" + shape + ",\"data_offsets\":[0,0]}}";
+    std::string b(8, '\0');
+    for (int i = 0; i < 8; ++i) b[i] = static_cast<char>(h.size() >> (8 * i));
+    std::ofstream(dir / name, std::ios::binary) << b << h;
+    return dir / name;
+  };
+  for (const char* shape : {"[0,9223372036854775808]", "[4294967296,4294967296,1]",
+                            "[0,18446744073709551615]", "[1099511627777]"}) {
+    std::string e = model_error([&] { read_safetensors(write("big.safetensors", shape)); });
+    EXPECT_NE(e.find("big.safetensors: tensor 't': shape is implausibly large"), std::string::npos)
+        << shape << ": " << e;
+  }
+  EXPECT_EQ(read_safetensors(write("empty.safetensors", "[0,4]")).tensors.at("t").numel(), 0);
+}
+
 TEST(Trainer, SameSeedSameResultAndResumeContinues) {
   TempDir dir;
   write_dataset(dir / "ds", 32, 24, 6);
