@@ -1,6 +1,9 @@
 #include "mapprior/model/config.h"
 
+#include <cmath>
+#include <limits>
 #include <set>
+#include <type_traits>
 
 #include "mapprior/core/error.h"
 
@@ -9,9 +12,32 @@ namespace mapprior {
 namespace {
 const char* kWhere = "model config: ";
 
+// Whether every number in v (a number or a list of them) is a whole number that fits an int.
+// nlohmann's get<int>() just casts: 1e10 is undefined behaviour, 4294967488 wraps to 192 and
+// 5.8 truncates to 5.
+bool whole_ints(const nlohmann::json& v) {
+  if (v.is_array()) {
+    for (const auto& e : v)
+      if (!whole_ints(e)) return false;
+    return true;
+  }
+  constexpr double lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
+  if (v.is_number_unsigned()) return v.get<std::uint64_t>() <= static_cast<std::uint64_t>(hi);
+  if (v.is_number()) {
+    const double d = v.get<double>();
+    return d >= lo && d <= hi && d == std::floor(d);
+  }
+  return true;  // not a number: get<T>() reports the wrong type
+}
+
 template <typename T>
 void get(const nlohmann::json& j, const char* key, T& field) {
   if (!j.contains(key)) return;
+  if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::vector<int>>)
+    if (!whole_ints(j.at(key)))
+      throw ModelError(std::string(kWhere) + "field '" + key + "' (" + j.at(key).dump() +
+                       ") is not a whole number in the range of int; see "
+                       "docs/model-card-prior.md for an example config");
   try {
     field = j.at(key).get<T>();
   } catch (const nlohmann::json::exception& e) {
@@ -40,6 +66,7 @@ void PriorConfig::check() const {
   for (int r : res_blocks)
     if (r < 0) fail("res_blocks entries must be >= 0");
   int s = stages();
+  if (s > 16) fail("channels has " + std::to_string(s) + " levels; at most 16 (one halving each)");
   if (image_size <= 0 || image_size % (1 << s) != 0)
     fail("image_size " + std::to_string(image_size) + " is not divisible by 2^" +
          std::to_string(s) + " (one halving per stage)");
@@ -53,10 +80,16 @@ void PriorConfig::check() const {
   if (!(bce_weight >= 0) || !(dice_weight >= 0) || bce_weight + dice_weight <= 0)
     fail("bce_weight and dice_weight must be >= 0 and not both 0");
   if (disc_channels < 1 || disc_layers < 1) fail("disc_channels and disc_layers must be >= 1");
-  if ((image_size >> disc_layers) < 2)
+  if (disc_layers > 30 || (image_size >> disc_layers) < 2)
     fail("disc_layers " + std::to_string(disc_layers) + " is too many for image_size " +
          std::to_string(image_size));
   if (!(disc_weight >= 0)) fail("disc_weight must be >= 0");
+  // to_json writes inf as null, so an infinite weight (1e39 in the file) would not load again.
+  bool finite = std::isfinite(beta) && std::isfinite(bce_weight) && std::isfinite(dice_weight) &&
+                std::isfinite(disc_weight);
+  for (int c = 0; c < kNumClasses; ++c)
+    finite = finite && std::isfinite(class_weight[c]) && std::isfinite(pos_weight[c]);
+  if (!finite) fail("beta and the class, pos, bce, dice and disc weights must be finite");
 }
 
 nlohmann::json PriorConfig::to_json() const {

@@ -119,6 +119,34 @@ TEST(PriorConfig, JsonRoundTripAndChecks) {
   EXPECT_NE(model_error([&] { bad.check(); }).find("image_size 30"), std::string::npos);
 }
 
+// Found by fuzz/prior_config_fuzz.cpp: 1e10 for an int field was undefined behaviour (a cast in
+// the JSON library), 2^32 + 192 wrapped to 192, 40 stages shifted 1 << 40, and an infinite beta
+// passed check() but was saved as null, so the model could not be loaded again.
+TEST(PriorConfig, NumbersOutsideTheirTypeAreModelErrors) {
+  const auto base = PriorConfig::tiny().to_json();
+  auto rejects = [&](const char* key, const nlohmann::json& v, const std::string& words) {
+    auto j = base;
+    j[key] = v;
+    std::string e = model_error([&] { PriorConfig::from_json(j).check(); });
+    EXPECT_NE(e.find(words), std::string::npos) << key << " = " << v.dump() << ": " << e;
+  };
+  rejects("image_size", 1e10, "'image_size' (10000000000.0) is not a whole number");
+  rejects("image_size", 4294967488ull, "not a whole number in the range of int");
+  rejects("codebook_size", 5.8, "'codebook_size' (5.8) is not a whole number");
+  rejects("channels", {8, 1e12}, "'channels'");
+  rejects("disc_layers", 40, "disc_layers 40 is too many");
+  auto deep = base;
+  deep["res_blocks"] = std::vector<int>(40, 1);
+  deep["channels"] = std::vector<int>(40, 8);
+  EXPECT_NE(model_error([&] { PriorConfig::from_json(deep).check(); }).find("at most 16"),
+            std::string::npos);
+  rejects("beta", 1e39, "must be finite");  // a float: inf
+  rejects("class_weight", {1, 1, 1, 1, 1, 1e39}, "must be finite");
+  auto j = base;
+  j["image_size"] = 32.0;  // a whole number written as a float still reads
+  EXPECT_EQ(PriorConfig::from_json(j).image_size, 32);
+}
+
 TEST(Prior, OutputShapes) {
   torch::manual_seed(0);
   PriorConfig cfg = PriorConfig::tiny();
