@@ -105,6 +105,27 @@ TEST(TransformerConfig, JsonRoundTripAndChecks) {
   EXPECT_THROW(c.check(), ModelError);
 }
 
+// As for PriorConfig (fuzz/prior_config_fuzz.cpp found it there; the sampler's copy had the same
+// cast): 1e10 for an int field was undefined behaviour and 2^32 + 2 wrapped to 2.
+TEST(TransformerConfig, NumbersOutsideIntAreModelErrors) {
+  for (const nlohmann::json& v : {nlohmann::json(1e10), nlohmann::json(4294967298ull),
+                                  nlohmann::json(2.5), nlohmann::json(-1e300)}) {
+    auto j = TransformerConfig::tiny().to_json();
+    j["n_layer"] = v;
+    try {
+      TransformerConfig::from_json(j);
+      ADD_FAILURE() << v.dump() << " accepted";
+    } catch (const ModelError& e) {
+      EXPECT_NE(std::string(e.what()).find("'n_layer' (" + v.dump() + ") is not a whole number"),
+                std::string::npos)
+          << e.what();
+    }
+  }
+  auto j = TransformerConfig::tiny().to_json();
+  j["n_layer"] = 3.0;
+  EXPECT_EQ(TransformerConfig::from_json(j).n_layer, 3);
+}
+
 TEST(Sampling, TopKKeepsTheKLargestAndTies) {
   auto l = torch::tensor({{1.0f, 5.0f, 3.0f, 2.0f, 4.0f}, {1.0f, 3.0f, 3.0f, 0.0f, -1.0f}});
   auto f = top_k_filter(l, 2);
