@@ -155,6 +155,17 @@ std::string junction_of_internal(const std::string& edge_id) {
   return edge_id.substr(1, us - 1);
 }
 
+// Whole metres for a message; sizes past 1e15 m (corrupt coordinates, or inf) as printed by
+// ostream, because the cast to an integer would be undefined there.
+std::string metres_str(double m) {
+  std::ostringstream s;
+  if (std::abs(m) < 1e15)
+    s << static_cast<long long>(m);
+  else
+    s << m;
+  return s.str();
+}
+
 bool is_traffic_light(const std::string& type) {
   return type.rfind("traffic_light", 0) == 0;  // traffic_light, _right_on_red, _unregulated
 }
@@ -473,9 +484,9 @@ LayoutRaster rasterize_sumo_net(const SumoNet& net, const MapReadOptions& option
   double w = std::ceil((box.max.x() + options.margin - ox) / res);
   double h = std::ceil((oy - (box.min.y() - options.margin)) / res);
   constexpr double kMaxPixels = 4e8;  // ~10 km x 10 km at 0.5 m/px, 2.4 GB of planes
-  if (w * h > kMaxPixels)
-    throw InputError(name + ": the map is " + std::to_string(static_cast<long>(w * res)) + " m x " +
-                     std::to_string(static_cast<long>(h * res)) + " m, too large at " +
+  if (!(w * h <= kMaxPixels))  // NaN too (inf x 0): the int casts below need a finite size
+    throw InputError(name + ": the map is " + metres_str(w * res) + " m x " +
+                     metres_str(h * res) + " m, too large at " +
                      std::to_string(res) + " m/px; use a coarser --resolution or crop the net");
   Frame f{ox, oy, res, static_cast<int>(w), static_cast<int>(h)};
 

@@ -234,6 +234,18 @@ TEST(SumoNetErrors, OnlyRailLanes) {
   EXPECT_NE(msg.find("no drivable or walkable"), std::string::npos) << msg;
 }
 
+// Found by fuzz/sumo_net_fuzz.cpp: the "too large" message cast the size in metres to long,
+// undefined behaviour (UBSan) for a net spanning more than 9.2e18 m (a corrupt coordinate).
+TEST(SumoNetErrors, AbsurdExtentIsAClearError) {
+  mapprior_test::TempDir tmp;
+  std::ofstream(tmp / "huge.net.xml")
+      << "<net version=\"1.9\"><edge id=\"e\" from=\"a\" to=\"b\">"
+         "<lane id=\"e_0\" index=\"0\" shape=\"0,0 1e20,0\"/></edge></net>\n";
+  std::string msg = error_of([&] { read_sumo_net(tmp / "huge.net.xml"); });
+  EXPECT_NE(msg.find("huge.net.xml: the map is 1e+20 m x 2"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("too large"), std::string::npos) << msg;
+}
+
 TEST(Netconvert, MissingNetconvertIsAClearError) {
   std::string old_path = std::getenv("PATH") ? std::getenv("PATH") : "";
   const char* home = std::getenv("SUMO_HOME");
