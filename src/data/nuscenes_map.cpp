@@ -109,7 +109,7 @@ LayoutRaster read_nuscenes_map(const fs::path& path, const MapReadOptions& optio
   json root;
   try {
     root = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e400
     rd.fail("not valid JSON (" + std::string(e.what()) + "); is the file complete?");
   }
   text.clear();

@@ -80,7 +80,7 @@ RawRoute read_geojson(const fs::path& path) {
   json j;
   try {
     j = json::parse(read_file(path));
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {  // parse_error, or out_of_range for a number like 1e400
     throw InputError(name + ": not valid JSON (" + e.what() + ")");
   }
   std::vector<Polyline> lines;

@@ -150,6 +150,14 @@ TEST(NuScenesErrors, ClearMessages) {
   EXPECT_THAT(error_of(write(dir, "empty2.json", "  \n")), HasSubstr("empty2.json"));
 }
 
+// As in route_io (fuzz/route_geojson_fuzz.cpp found it there): a number too large for a double
+// threw the JSON library's out_of_range, which the parse_error handler let escape.
+TEST(NuScenesErrors, NumberOverflowIsAnInputError) {
+  TempDir dir;
+  EXPECT_THAT(error_of(write(dir, "big.json", R"({"node": [{"token": "a", "x": 1e400, "y": 0}]})")),
+              ::testing::HasSubstr("big.json: not valid JSON ([json.exception.out_of_range.406]"));
+}
+
 TEST(NuScenesErrors, ValidSmallFileWithOneLayer) {
   TempDir dir;
   std::string p = write(dir, "one.json", R"({"node": [{"token": "a", "x": 0, "y": 0},

@@ -102,6 +102,17 @@ TEST(RouteIo, ClearErrors) {
             std::string::npos);
 }
 
+// Found by fuzz/route_geojson_fuzz.cpp: a number too large for a double made the JSON library
+// throw out_of_range, not parse_error, and the uncaught exception terminated the program.
+TEST(RouteIo, NumberOverflowIsAnInputError) {
+  TempDir tmp;
+  write(tmp / "big.geojson", R"({"type":"LineString","coordinates":[[1e400,0],[1,1]]})");
+  EXPECT_NE(what([&] { read_route(tmp / "big.geojson", utm()); })
+                .find("big.geojson: not valid JSON ([json.exception.out_of_range.406] number "
+                      "overflow"),
+            std::string::npos);
+}
+
 TEST(RouteIo, FractionInside) {
   LayoutRaster m(200, 200, GeoReference::local(0, 100));  // 100 m square
   EXPECT_NEAR(route_fraction_inside(Route({{10, 50}, {90, 50}}), m), 1.0, 1e-9);
