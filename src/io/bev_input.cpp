@@ -268,7 +268,8 @@ std::string dtype_words(const std::string& descr) {
   const std::string size = descr.substr(2);
   std::string bits;
   try {
-    bits = std::to_string(std::stoi(size) * 8);
+    const int bytes = std::stoi(size);  // '<f501283891' would overflow the * 8
+    if (bytes > 0 && bytes <= 64) bits = std::to_string(bytes * 8);
   } catch (const std::exception&) {
     bits = "";
   }

@@ -216,6 +216,15 @@ TEST(BevNpy, WrongDtypeNamesItAndTheConversion) {
   expect_rejected(tmp / "rec.npy", {"structured"});
 }
 
+// Found by fuzz/npy_fuzz.cpp: describing a dtype such as '<f501283891' for the message computed
+// 501283891 * 8 in int (UBSan: signed overflow).
+TEST(BevNpy, AbsurdDtypeSizeIsNamedWithoutOverflow) {
+  TempDir tmp;
+  write_bytes(tmp / "big.npy",
+              npy_bytes(1, dict("(6, 1, 1)", "<f501283891"), std::string(24, '\0')));
+  expect_rejected(tmp / "big.npy", {"'<f501283891'"});
+}
+
 TEST(BevNpy, FortranOrderRejected) {
   TempDir tmp;
   write_bytes(tmp / "f.npy",
