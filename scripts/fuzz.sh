@@ -20,11 +20,12 @@ for tool in clang clang++ cmake ninja; do
 done
 
 if [ ! -f "$build/build.ninja" ]; then
+  mkdir -p "$build"
   CC=clang CXX=clang++ cmake -S "$root" -B "$build" -G Ninja -DMAPPRIOR_FUZZ=ON \
     -DMAPPRIOR_BUILD_TESTS=OFF -DMAPPRIOR_BUILD_EXAMPLES=OFF \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -g" \
     -DCMAKE_CXX_FLAGS="-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer" \
-    >"$build.configure.log" 2>&1 || { cat "$build.configure.log" >&2; exit 2; }
+    >"$build/fuzz-configure.log" 2>&1 || { cat "$build/fuzz-configure.log" >&2; exit 2; }
 fi
 cmake --build "$build" --target mapprior_fuzz -j "$jobs" >"$build/fuzz-build.log" 2>&1 ||
   { tail -n 40 "$build/fuzz-build.log" >&2; echo "fuzz.sh: build failed (log: $build/fuzz-build.log)" >&2; exit 2; }
