@@ -36,6 +36,9 @@ endif()
 # The CLI needs the model; a model-only build is LibTorch + core alone.
 find_package(Torch REQUIRED)
 add_subdirectory(src/model)
+if(NOT MAPPRIOR_MODEL_ONLY)
+  add_subdirectory(src/refine)
+endif()
 
 if(NOT MAPPRIOR_MODEL_ONLY)
   add_subdirectory(tools/mapprior)

@@ -401,6 +401,42 @@ void EceAccumulator::add_u8(const std::uint8_t* prob, const std::uint8_t* gt, in
     }
 }
 
+AurocAccumulator::AurocAccumulator(double lo, double hi, int bins)
+    : lo_(lo), hi_(hi), pos_(static_cast<std::size_t>(std::max(1, bins)), 0),
+      neg_(static_cast<std::size_t>(std::max(1, bins)), 0) {
+  if (!(hi > lo)) throw InputError("AUROC: score range must have hi > lo");
+}
+
+void AurocAccumulator::add(double score, bool label) {
+  const int n = static_cast<int>(pos_.size());
+  int b = std::isfinite(score) ? static_cast<int>((score - lo_) / (hi_ - lo_) * n) : 0;
+  b = std::clamp(b, 0, n - 1);
+  (label ? pos_ : neg_)[static_cast<std::size_t>(b)]++;
+}
+
+void AurocAccumulator::merge(const AurocAccumulator& o) {
+  if (o.pos_.size() != pos_.size()) throw InputError("AUROC: merging accumulators of other bins");
+  for (std::size_t i = 0; i < pos_.size(); ++i) pos_[i] += o.pos_[i], neg_[i] += o.neg_[i];
+}
+
+std::uint64_t AurocAccumulator::positives() const {
+  return std::accumulate(pos_.begin(), pos_.end(), std::uint64_t{0});
+}
+std::uint64_t AurocAccumulator::negatives() const {
+  return std::accumulate(neg_.begin(), neg_.end(), std::uint64_t{0});
+}
+
+std::optional<double> AurocAccumulator::value() const {
+  const double P = static_cast<double>(positives()), N = static_cast<double>(negatives());
+  if (P == 0 || N == 0) return std::nullopt;
+  double below = 0, sum = 0;  // negatives in lower bins
+  for (std::size_t i = 0; i < pos_.size(); ++i) {
+    sum += static_cast<double>(pos_[i]) * (below + 0.5 * static_cast<double>(neg_[i]));
+    below += static_cast<double>(neg_[i]);
+  }
+  return sum / (P * N);
+}
+
 EceResult EceAccumulator::result() const {
   auto ece_of = [](const std::vector<EceBin>& bins) -> std::optional<double> {
     std::uint64_t n = 0;

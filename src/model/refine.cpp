@@ -96,3 +96,123 @@ RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& ran
 }
 
 }  // namespace mapprior
+
+namespace mapprior {
+
+void RefineMapOptions::check(int window) const {
+  refine.check();
+  if (overlap < 0 || overlap >= window)
+    throw InputError("--overlap must be in 0.." + std::to_string(window - 1) + " px");
+  if (batch < 1) throw InputError("--batch must be >= 1");
+}
+
+namespace {
+// Tile origins along one axis: windows of `w` px covering [0, len), stride w - overlap, the
+// last one aligned to the end.
+std::vector<int> tile_starts(int len, int w, int overlap) {
+  if (len <= w) return {0};
+  std::vector<int> s;
+  const int stride = w - overlap;
+  for (int x = 0; x + w < len; x += stride) s.push_back(x);
+  s.push_back(len - w);
+  return s;
+}
+}  // namespace
+
+RefineMapResult refine_map(Refiner& refiner, const float* prob, int height, int width,
+                           const RefineMapOptions& opt,
+                           const std::function<void(int, int)>& progress) {
+  const auto& pc = refiner.prior()->config();
+  const int S = pc.image_size, C = pc.in_channels;
+  opt.check(S);
+  if (height < 1 || width < 1) throw InputError("refine: the input frame is empty");
+  // Pad a small frame up to one window.
+  const int H = std::max(height, S), W = std::max(width, S);
+  const std::size_t plane = static_cast<std::size_t>(H) * W;
+  std::vector<float> padded;
+  const float* src = prob;
+  if (H != height || W != width) {
+    padded.assign(C * plane, 0.f);
+    for (int c = 0; c < C; ++c)
+      for (int r = 0; r < height; ++r)
+        std::copy(prob + (static_cast<std::size_t>(c) * height + r) * width,
+                  prob + (static_cast<std::size_t>(c) * height + r) * width + width,
+                  padded.begin() + static_cast<long>(c * plane + static_cast<std::size_t>(r) * W));
+    src = padded.data();
+  }
+  const double ego_col = opt.ego_col >= 0 ? opt.ego_col : width / 2.0;
+  const double ego_row = opt.ego_row >= 0 ? opt.ego_row : height / 2.0;
+  const int K = refiner.one_step() ? 1 : opt.refine.samples;
+
+  struct Tile { int r0, c0; };
+  std::vector<Tile> tiles;
+  for (int r0 : tile_starts(H, S, opt.overlap))
+    for (int c0 : tile_starts(W, S, opt.overlap)) tiles.push_back({r0, c0});
+
+  // Blend weight inside a tile: 1 + distance to the nearest tile edge, capped at the overlap,
+  // so a pixel shared by two tiles leans towards the one it is deeper in.
+  std::vector<float> wt(static_cast<std::size_t>(S) * S);
+  for (int r = 0; r < S; ++r)
+    for (int c = 0; c < S; ++c) {
+      const int d = std::min({r, c, S - 1 - r, S - 1 - c});
+      wt[static_cast<std::size_t>(r) * S + c] = static_cast<float>(1 + std::min(d, std::max(1, opt.overlap)));
+    }
+
+  std::vector<double> acc(static_cast<std::size_t>(K) * C * plane, 0.0);
+  std::vector<double> wsum(plane, 0.0);
+  for (std::size_t t0 = 0; t0 < tiles.size(); t0 += static_cast<std::size_t>(opt.batch)) {
+    const std::size_t t1 = std::min(tiles.size(), t0 + static_cast<std::size_t>(opt.batch));
+    const long B = static_cast<long>(t1 - t0);
+    auto x = torch::empty({B, C, S, S});
+    std::vector<torch::Tensor> ranges;
+    for (std::size_t t = t0; t < t1; ++t) {
+      auto a = x[static_cast<long>(t - t0)];
+      float* dst = a.data_ptr<float>();
+      for (int c = 0; c < C; ++c)
+        for (int r = 0; r < S; ++r)
+          std::copy_n(src + c * plane + static_cast<std::size_t>(tiles[t].r0 + r) * W + tiles[t].c0, S,
+                      dst + (static_cast<std::size_t>(c) * S + r) * S);
+      ranges.push_back(refine_range(S, tiles[t].c0, tiles[t].r0, ego_col, ego_row));
+    }
+    RefineOptions ro = opt.refine;
+    ro.seed = opt.refine.seed * 1000003ull + t0;  // each batch of tiles its own stream
+    auto out = refiner.refine(x, torch::cat(ranges, 0), ro).samples.contiguous();  // [B, K, C, S, S]
+    for (std::size_t t = t0; t < t1; ++t) {
+      const float* s = out[static_cast<long>(t - t0)].data_ptr<float>();
+      for (int r = 0; r < S; ++r)
+        for (int c = 0; c < S; ++c) {
+          const std::size_t gi = static_cast<std::size_t>(tiles[t].r0 + r) * W + tiles[t].c0 + c;
+          const float w = wt[static_cast<std::size_t>(r) * S + c];
+          wsum[gi] += w;
+          for (int k = 0; k < K; ++k)
+            for (int ch = 0; ch < C; ++ch)
+              acc[(static_cast<std::size_t>(k) * C + ch) * plane + gi] +=
+                  w * s[((static_cast<std::size_t>(k) * C + ch) * S + r) * S + c];
+        }
+    }
+    if (progress) progress(static_cast<int>(t1), static_cast<int>(tiles.size()));
+  }
+
+  RefineMapResult res;
+  res.width = width, res.height = height, res.samples = K, res.tiles = static_cast<int>(tiles.size());
+  const std::size_t out_plane = static_cast<std::size_t>(height) * width;
+  res.sample.assign(static_cast<std::size_t>(K) * C * out_plane, 0.f);
+  res.mean.assign(C * out_plane, 0.f);
+  res.variance.assign(C * out_plane, 0.f);
+  for (int k = 0; k < K; ++k)
+    for (int ch = 0; ch < C; ++ch)
+      for (int r = 0; r < height; ++r)
+        for (int c = 0; c < width; ++c) {
+          const std::size_t gi = static_cast<std::size_t>(r) * W + c;
+          const float v = static_cast<float>(acc[(static_cast<std::size_t>(k) * C + ch) * plane + gi] / wsum[gi]);
+          const std::size_t oi = static_cast<std::size_t>(ch) * out_plane + static_cast<std::size_t>(r) * width + c;
+          res.sample[static_cast<std::size_t>(k) * C * out_plane + oi] = v;
+          res.mean[oi] += v / K;
+          res.variance[oi] += v * v / K;  // E[y^2] for now
+        }
+  for (std::size_t i = 0; i < res.mean.size(); ++i)
+    res.variance[i] = std::max(0.f, res.variance[i] - res.mean[i] * res.mean[i]);
+  return res;
+}
+
+}  // namespace mapprior

@@ -512,3 +512,30 @@ TEST(LayoutStats, PoolsTotalsAndSkipsInvalid) {
 
 }  // namespace
 }  // namespace mapprior
+
+TEST(Auroc, MannWhitneyWithTiesHandComputed) {
+  using mapprior::AurocAccumulator;
+  // Positives {0.9, 0.4}, negatives {0.1, 0.4, 0.5}: 0.9 beats all three (3), 0.4 beats 0.1 (1)
+  // and ties 0.4 (0.5): 4.5 of 6 pairs.
+  AurocAccumulator a(0, 1, 100);
+  a.add(0.9, true);
+  a.add(0.4, true);
+  a.add(0.1, false);
+  a.add(0.4, false);
+  a.add(0.5, false);
+  ASSERT_TRUE(a.value().has_value());
+  EXPECT_DOUBLE_EQ(*a.value(), 0.75);
+  EXPECT_EQ(a.positives(), 2u);
+  EXPECT_EQ(a.negatives(), 3u);
+  AurocAccumulator only(0, 1);
+  only.add(0.3, true);
+  EXPECT_FALSE(only.value().has_value());
+  // A perfect separator, and its reverse.
+  AurocAccumulator p(0, 1), r(0, 1);
+  for (int i = 0; i < 10; ++i) {
+    p.add(0.8, true), p.add(0.2, false);
+    r.add(0.2, true), r.add(0.8, false);
+  }
+  EXPECT_DOUBLE_EQ(*p.value(), 1.0);
+  EXPECT_DOUBLE_EQ(*r.value(), 0.0);
+}

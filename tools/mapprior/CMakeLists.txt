@@ -5,6 +5,6 @@ target_include_directories(mapprior_cli PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(mapprior_cli PRIVATE mapprior::core mapprior::io mapprior::data mapprior::eval
                       CLI11::CLI11 ${OpenCV_LIBS})
 if(TARGET mapprior_model)
-  target_link_libraries(mapprior_cli PRIVATE mapprior::model)
+  target_link_libraries(mapprior_cli PRIVATE mapprior::model mapprior::refine)
   target_compile_definitions(mapprior_cli PRIVATE MAPPRIOR_HAVE_MODEL=1)
 endif()

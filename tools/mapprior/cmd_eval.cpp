@@ -152,6 +152,7 @@ void register_eval(CLI::App& app, Registry& reg) {
   register_eval_compare(*eval, reg);
   register_eval_recon(*eval, reg);    // cmd_eval_recon.cpp
   register_eval_realism(*eval, reg);  // cmd_eval_realism.cpp
+  register_eval_refine(*eval, reg);   // cmd_refine.cpp
   // More subcommands (refine) register here: declare
   // `void register_eval_<name>(CLI::App& eval, Registry& reg);` in commands.h, define it in its
   // own file, and call it on *eval.

@@ -31,6 +31,8 @@ void register_train(CLI::App& app, Registry& reg);
 void register_export(CLI::App& app, Registry& reg);
 void register_train_sampler(CLI::App& train, Registry& reg);  // cmd_train_sampler.cpp
 void register_generate(CLI::App& app, Registry& reg);
+void register_refine(CLI::App& app, Registry& reg);           // perceive, refine (cmd_refine.cpp)
+void register_eval_refine(CLI::App& eval, Registry& reg);     // cmd_refine.cpp
 
 // --spur-prune and --fill-holes bound to layout statistics options (eval stats, compare,
 // realism; cmd_eval.cpp).

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   cli::register_train(app, reg);
   cli::register_export(app, reg);
   cli::register_generate(app, reg);
+  cli::register_refine(app, reg);
 
   try {
     app.parse(argc, argv);

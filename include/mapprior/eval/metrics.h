@@ -206,6 +206,27 @@ class EceAccumulator {
 };
 
 // ---------------------------------------------------------------------------------------------
+// AUROC
+
+// Area under the ROC curve of a score as a predictor of a binary label (for refine: per-pixel
+// uncertainty predicting where the mean map is wrong). Scores are histogrammed on [lo, hi]
+// (values outside are clamped) in `bins` bins; pairs in the same bin count half, as ties do
+// in the Mann-Whitney statistic. AUROC = P(score of a positive > score of a negative).
+class AurocAccumulator {
+ public:
+  AurocAccumulator(double lo, double hi, int bins = 4096);
+  void add(double score, bool label);
+  void merge(const AurocAccumulator& other);
+  std::optional<double> value() const;  // nullopt without both labels
+  std::uint64_t positives() const;
+  std::uint64_t negatives() const;
+
+ private:
+  double lo_, hi_;
+  std::vector<std::uint64_t> pos_, neg_;
+};
+
+// ---------------------------------------------------------------------------------------------
 // Layout statistics
 
 // A binary mask (nonzero = on), row-major.

@@ -17,6 +17,8 @@
 // one batch; a one-step model (TransformerConfig::one_step) takes the most likely code of every
 // cell from one pass and gives one sample.
 #include <cstdint>
+#include <functional>
+#include <vector>
 
 #include <torch/torch.h>
 
@@ -67,5 +69,32 @@ class Refiner {
   VQAutoencoder prior_;
   TokenTransformer sampler_;
 };
+
+// A whole BEV frame of any size: tiled into windows of the prior's size that overlap by
+// `overlap` px (edges aligned to the frame; a frame smaller than a window is padded with
+// probability 0 and cropped back), each refined, and the k-th samples of the tiles blended with
+// weights that ramp up from each tile's border, so no tile edge shows.
+struct RefineMapOptions {
+  RefineOptions refine;
+  int overlap = 48;         // px shared by neighbouring tiles
+  double ego_col = -1;      // the ego (range feature origin) in pixels; negative = frame centre
+  double ego_row = -1;
+  int batch = 4;            // tiles per model call
+  void check(int window) const;
+};
+
+struct RefineMapResult {
+  int width = 0, height = 0, samples = 0;
+  std::vector<float> sample;    // [K][6][H][W] blended sample probabilities
+  std::vector<float> mean;      // [6][H][W] mean of the K samples (a probability map)
+  std::vector<float> variance;  // [6][H][W] per-pixel variance of the K samples (uncertainty)
+  int tiles = 0;
+};
+
+// prob: plane-major [6][H][W] probabilities in [0, 1]. `progress` is called after each batch
+// with (tiles done, tiles).
+RefineMapResult refine_map(Refiner& refiner, const float* prob, int height, int width,
+                           const RefineMapOptions& opt,
+                           const std::function<void(int, int)>& progress = {});
 
 }  // namespace mapprior

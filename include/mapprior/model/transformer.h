@@ -41,7 +41,8 @@ struct TransformerConfig {
   bool one_step = false;
 
   int z_length() const { return window * window; }
-  int sequence_length() const { return cond_length + z_length(); }  // positions in one pass
+  // Positions in one pass (a one-step model reads only its condition tokens).
+  int sequence_length() const { return one_step ? cond_length : cond_length + z_length(); }
 
   void check() const;  // throws ModelError naming the field and the fix
   nlohmann::json to_json() const;
