@@ -25,6 +25,7 @@ packages=(
   libgdal-dev gdal-bin python3-gdal python3-numpy
   libtinygltf-dev libcli11-dev libgif-dev libpugixml-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev
   sumo sumo-tools
 )
 

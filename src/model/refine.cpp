@@ -70,13 +70,15 @@ RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& ran
   if (one_step()) {
     codes = sampler_->forward_one_step(cond, feats).argmax(-1);  // [B, N]
   } else {
-    // K samples of each window in one batch: rows b * K + k.
-    auto cond_k = cond.repeat_interleave(K, 0);
-    auto feats_k = feats.defined() ? feats.repeat_interleave(K, 0) : feats;
+    // K samples of each window in one batch: rows b * K + k. The condition prefix is the same
+    // for a window's K samples, so it runs once per window and its keys and values are copied.
     auto gen = make_generator(opt.seed);
     KVCache cache;
-    auto order = torch::zeros({B * K}, torch::kLong);
-    auto logits = sampler_->start(cache, order, cond_k, feats_k);
+    auto logits = sampler_->start(cache, torch::zeros({B}, torch::kLong), cond, feats)
+                      .repeat_interleave(K, 0);
+    for (auto* kv : {&cache.k, &cache.v})
+      for (auto& t : *kv) t = t.repeat_interleave(K, 0);
+    if (cache.features.defined()) cache.features = cache.features.repeat_interleave(K, 0);
     codes = torch::empty({B * K, N}, torch::kLong);
     for (long t = 0; t < N; ++t) {
       auto z = sample_logits(logits, opt.sampling, gen);
@@ -87,8 +89,8 @@ RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& ran
   RefineOutput out;
   out.codes = codes.view({B, K, N});
   std::vector<torch::Tensor> decoded;
-  for (long i = 0; i < B * K; i += 8) {
-    const long e = std::min(B * K, i + 8);
+  for (long i = 0; i < B * K; i += 16) {
+    const long e = std::min(B * K, i + 16);
     decoded.push_back(prior_->decode_indices(codes.slice(0, i, e).view({e - i, n, n})).sigmoid());
   }
   out.samples = torch::cat(decoded, 0).view({B, K, pc.in_channels, S, S});

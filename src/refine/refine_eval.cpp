@@ -10,6 +10,7 @@
 #include "mapprior/core/progress.h"
 #include "mapprior/core/threads.h"
 #include "mapprior/core/window_dataset.h"
+#include "mapprior/io/png.h"
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/refine.h"
 
@@ -40,6 +41,54 @@ std::vector<std::uint8_t> binarise(const float* p, std::size_t plane, int classe
     for (std::size_t i = 0; i < plane; ++i)
       out[c * plane + i] = p[c * plane + i] >= thr[static_cast<std::size_t>(c)] ? 1 : 0;
   return out;
+}
+
+LayoutRaster prob_raster(const float* p, int S) {
+  LayoutRaster r(S, S);
+  for (std::size_t i = 0; i < r.data().size(); ++i)
+    r.data()[i] = static_cast<std::uint8_t>(std::lround(std::clamp(p[i], 0.f, 1.f) * 255));
+  return r;
+}
+
+// One figure row: y', ground truth, three samples, uncertainty (largest per-class standard
+// deviation, black to yellow), error of the mean at 0.5 (white: a class wrong; red: drivable
+// missed; blue: drivable added).
+void figure_row(RgbImage& fig, int row, int S, const float* noisy, const std::uint8_t* gt,
+                const torch::Tensor& samples, const float* mean, const float* var) {
+  const std::size_t plane = static_cast<std::size_t>(S) * S;
+  std::vector<float> g(plane * kNumClasses);
+  for (std::size_t i = 0; i < g.size(); ++i) g[i] = gt[i] ? 1.f : 0.f;
+  std::vector<RgbImage> tiles{colorize(prob_raster(noisy, S)), colorize(prob_raster(g.data(), S))};
+  for (long k = 0; k < 3; ++k) {
+    auto s = samples[std::min<long>(k, samples.size(0) - 1)].contiguous();
+    tiles.push_back(colorize(prob_raster(s.data_ptr<float>(), S)));
+  }
+  RgbImage unc = tiles[0], err = tiles[0];
+  for (std::size_t i = 0; i < plane; ++i) {
+    float v = 0;
+    int wrong = 0;
+    for (int c = 0; c < kNumClasses; ++c) {
+      v = std::max(v, var[c * plane + i]);
+      wrong += (mean[c * plane + i] >= 0.5f) != (gt[c * plane + i] != 0);
+    }
+    const float t = std::min(1.f, std::sqrt(v) / 0.5f);
+    std::uint8_t* u = unc.rgb.data() + i * 3;
+    u[0] = static_cast<std::uint8_t>(255 * std::min(1.f, 2 * t));
+    u[1] = static_cast<std::uint8_t>(255 * std::max(0.f, 2 * t - 1));
+    u[2] = static_cast<std::uint8_t>(80 * (1 - t));
+    std::uint8_t* e = err.rgb.data() + i * 3;
+    const bool dm = gt[i] && mean[i] < 0.5f, da = !gt[i] && mean[i] >= 0.5f;
+    e[0] = dm ? 230 : wrong ? 255 : 30;
+    e[1] = dm || da ? 40 : wrong ? 255 : 30;
+    e[2] = da ? 230 : wrong ? 255 : 30;
+  }
+  tiles.push_back(unc);
+  tiles.push_back(err);
+  const int gap = 4;
+  for (std::size_t t = 0; t < tiles.size(); ++t)
+    for (int r = 0; r < S; ++r)
+      std::copy_n(tiles[t].rgb.data() + static_cast<std::size_t>(r) * S * 3, S * 3,
+                  fig.px(row * (S + gap) + r, static_cast<int>(t) * (S + gap)));
 }
 
 }  // namespace
@@ -118,6 +167,14 @@ RefineEvalResult evaluate_refine(const RefineEvalOptions& opt) {
     double seconds = 0;
     Progress bar("eval refine " + name, static_cast<std::uint64_t>(n), "windows");
     std::vector<float> mean(wsize), var(wsize);
+    const bool draw = !opt.figure.empty() && &name == &opt.models.front().first;
+    const int fig_rows = std::min(opt.figure_windows, n);
+    RgbImage fig;
+    if (draw) {
+      fig.width = 7 * (S + 4) - 4;
+      fig.height = fig_rows * (S + 4) - 4;
+      fig.rgb.assign(static_cast<std::size_t>(fig.width) * fig.height * 3, 255);
+    }
     for (int i = 0; i < n; ++i) {
       ro.seed = opt.seed * 7919ull + static_cast<std::uint64_t>(i);
       auto x = torch::from_blob(&noisy[i * wsize], {1, C, S, S}, torch::kFloat);
@@ -134,9 +191,12 @@ RefineEvalResult evaluate_refine(const RefineEvalOptions& opt) {
       mmd.add_real(g);
       mmd.add_generated(mean.data());
       for (std::size_t k = 0; k < wsize; ++k) auroc.add(var[k], (mean[k] >= 0.5f) != (g[k] != 0));
+      if (draw && fig_rows > 0 && i % std::max(1, n / fig_rows) == 0 && i / std::max(1, n / fig_rows) < fig_rows)
+        figure_row(fig, i / std::max(1, n / fig_rows), S, &noisy[i * wsize], g, samples, mean.data(), var.data());
       bar.tick();
     }
     bar.finish();
+    if (draw) write_png(fig, opt.figure);
     row.iou = iou.result();
     row.ece = ece.result();
     row.mmd_linear = mmd.value();

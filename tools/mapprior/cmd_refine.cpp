@@ -265,9 +265,13 @@ void register_eval_refine_cmd(CLI::App& eval, Registry& reg) {
   cmd->add_option("--top-p", a->o.top_p, "Nucleus sampling mass");
   cmd->add_option("--seed", a->o.seed, "Perception and sampling seed");
   cmd->add_flag("--json", a->json, "Print JSON instead of the table");
+  std::shared_ptr<std::string> figure = std::make_shared<std::string>();
+  cmd->add_option("--figure", *figure, "Write a PNG: per window y', ground truth, 3 samples, "
+                                       "uncertainty and error of the first model");
   cmd->add_option("--json-out", a->json_out, "Also write the JSON to this file");
-  reg.push_back({cmd, [a] {
+  reg.push_back({cmd, [a, figure] {
     reexec_with_passive_omp_wait();
+    a->o.figure = *figure;
     a->o.data = a->data;
     a->o.prior = a->prior;
     for (const auto& m : a->models) {

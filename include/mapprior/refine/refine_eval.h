@@ -35,6 +35,9 @@ struct RefineEvalOptions {
   float temperature = 1.0f;
   std::uint64_t seed = 1;         // perception and sampling
   int threads = 0;                // for the report (0 = whatever is set)
+  fs::path figure;                // PNG: per window input, ground truth, 3 samples, uncertainty,
+                                  // error of the first model's mean; empty = none
+  int figure_windows = 3;         // rows of the figure (windows spread over the set)
   void check() const;             // InputError naming the option
 };
 
