@@ -263,6 +263,7 @@ void register_eval_refine_cmd(CLI::App& eval, Registry& reg) {
   cmd->add_option("--windows", a->o.windows, "Val windows, evenly spaced");
   cmd->add_option("--samples", a->o.samples, "K for autoregressive models");
   cmd->add_option("--top-p", a->o.top_p, "Nucleus sampling mass");
+  cmd->add_option("--temperature", a->o.temperature, "Sampling temperature");
   cmd->add_option("--seed", a->o.seed, "Perception and sampling seed");
   cmd->add_flag("--json", a->json, "Print JSON instead of the table");
   std::shared_ptr<std::string> figure = std::make_shared<std::string>();
