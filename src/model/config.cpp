@@ -6,19 +6,14 @@
 #include <type_traits>
 
 #include "mapprior/core/error.h"
+#include "mapprior/model/json_fields.h"
 
 namespace mapprior {
 
-namespace {
-const char* kWhere = "model config: ";
-
-// Whether every number in v (a number or a list of them) is a whole number that fits an int.
-// nlohmann's get<int>() just casts: 1e10 is undefined behaviour, 4294967488 wraps to 192 and
-// 5.8 truncates to 5.
-bool whole_ints(const nlohmann::json& v) {
+bool json_whole_ints(const nlohmann::json& v) {
   if (v.is_array()) {
     for (const auto& e : v)
-      if (!whole_ints(e)) return false;
+      if (!json_whole_ints(e)) return false;
     return true;
   }
   constexpr double lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
@@ -27,14 +22,17 @@ bool whole_ints(const nlohmann::json& v) {
     const double d = v.get<double>();
     return d >= lo && d <= hi && d == std::floor(d);
   }
-  return true;  // not a number: get<T>() reports the wrong type
+  return true;
 }
+
+namespace {
+const char* kWhere = "model config: ";
 
 template <typename T>
 void get(const nlohmann::json& j, const char* key, T& field) {
   if (!j.contains(key)) return;
   if constexpr (std::is_same_v<T, int> || std::is_same_v<T, std::vector<int>>)
-    if (!whole_ints(j.at(key)))
+    if (!json_whole_ints(j.at(key)))
       throw ModelError(std::string(kWhere) + "field '" + key + "' (" + j.at(key).dump() +
                        ") is not a whole number in the range of int; see "
                        "docs/model-card-prior.md for an example config");

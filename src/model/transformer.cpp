@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "mapprior/core/error.h"
+#include "mapprior/model/json_fields.h"
 
 namespace mapprior {
 
@@ -33,23 +34,11 @@ torch::Tensor apply_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
 
 const char* kWhere = "sampler config: ";
 
-// Whether v is a whole number that fits an int. nlohmann's get<int>() just casts: 1e10 is
-// undefined behaviour, 4294967298 wraps to 2 and 5.8 truncates to 5 (as in config.cpp).
-bool whole_int(const nlohmann::json& v) {
-  constexpr double lo = std::numeric_limits<int>::min(), hi = std::numeric_limits<int>::max();
-  if (v.is_number_unsigned()) return v.get<std::uint64_t>() <= static_cast<std::uint64_t>(hi);
-  if (v.is_number()) {
-    const double d = v.get<double>();
-    return d >= lo && d <= hi && d == std::floor(d);
-  }
-  return true;  // not a number: get<T>() reports the wrong type
-}
-
 template <typename T>
 void get(const nlohmann::json& j, const char* key, T& field) {
   if (!j.contains(key)) return;
   if constexpr (std::is_same_v<T, int>)
-    if (!whole_int(j.at(key)))
+    if (!json_whole_ints(j.at(key)))
       throw ModelError(std::string(kWhere) + "field '" + key + "' (" + j.at(key).dump() +
                        ") is not a whole number in the range of int");
   try {
