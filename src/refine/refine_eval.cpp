@@ -10,7 +10,7 @@
 #include "mapprior/core/progress.h"
 #include "mapprior/core/threads.h"
 #include "mapprior/core/window_dataset.h"
-#include "mapprior/io/png.h"
+#include "mapprior/refine/refine_images.h"
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/refine.h"
 
@@ -43,13 +43,6 @@ std::vector<std::uint8_t> binarise(const float* p, std::size_t plane, int classe
   return out;
 }
 
-LayoutRaster prob_raster(const float* p, int S) {
-  LayoutRaster r(S, S);
-  for (std::size_t i = 0; i < r.data().size(); ++i)
-    r.data()[i] = static_cast<std::uint8_t>(std::lround(std::clamp(p[i], 0.f, 1.f) * 255));
-  return r;
-}
-
 // One figure row: y', ground truth, three samples, uncertainty (largest per-class standard
 // deviation, black to yellow), error of the mean at 0.5 (white: a class wrong; red: drivable
 // missed; blue: drivable added).
@@ -58,31 +51,22 @@ void figure_row(RgbImage& fig, int row, int S, const float* noisy, const std::ui
   const std::size_t plane = static_cast<std::size_t>(S) * S;
   std::vector<float> g(plane * kNumClasses);
   for (std::size_t i = 0; i < g.size(); ++i) g[i] = gt[i] ? 1.f : 0.f;
-  std::vector<RgbImage> tiles{colorize(prob_raster(noisy, S)), colorize(prob_raster(g.data(), S))};
+  std::vector<RgbImage> tiles{colorize(probability_raster(noisy, S, S)), colorize(probability_raster(g.data(), S, S))};
   for (long k = 0; k < 3; ++k) {
     auto s = samples[std::min<long>(k, samples.size(0) - 1)].contiguous();
-    tiles.push_back(colorize(prob_raster(s.data_ptr<float>(), S)));
+    tiles.push_back(colorize(probability_raster(s.data_ptr<float>(), S, S)));
   }
-  RgbImage unc = tiles[0], err = tiles[0];
+  RgbImage err = tiles[0];
   for (std::size_t i = 0; i < plane; ++i) {
-    float v = 0;
     int wrong = 0;
-    for (int c = 0; c < kNumClasses; ++c) {
-      v = std::max(v, var[c * plane + i]);
-      wrong += (mean[c * plane + i] >= 0.5f) != (gt[c * plane + i] != 0);
-    }
-    const float t = std::min(1.f, std::sqrt(v) / 0.5f);
-    std::uint8_t* u = unc.rgb.data() + i * 3;
-    u[0] = static_cast<std::uint8_t>(255 * std::min(1.f, 2 * t));
-    u[1] = static_cast<std::uint8_t>(255 * std::max(0.f, 2 * t - 1));
-    u[2] = static_cast<std::uint8_t>(80 * (1 - t));
+    for (int c = 0; c < kNumClasses; ++c) wrong += (mean[c * plane + i] >= 0.5f) != (gt[c * plane + i] != 0);
     std::uint8_t* e = err.rgb.data() + i * 3;
     const bool dm = gt[i] && mean[i] < 0.5f, da = !gt[i] && mean[i] >= 0.5f;
     e[0] = dm ? 230 : wrong ? 255 : 30;
     e[1] = dm || da ? 40 : wrong ? 255 : 30;
     e[2] = da ? 230 : wrong ? 255 : 30;
   }
-  tiles.push_back(unc);
+  tiles.push_back(uncertainty_image(var, S, S));
   tiles.push_back(err);
   const int gap = 4;
   for (std::size_t t = 0; t < tiles.size(); ++t)

@@ -26,6 +26,7 @@
 #include "mapprior/model/omp_env.h"
 #include "mapprior/model/refine.h"
 #include "mapprior/refine/refine_eval.h"
+#include "mapprior/refine/refine_images.h"
 #endif
 
 namespace mapprior::cli {
@@ -60,32 +61,6 @@ class StagedDir {
  private:
   fs::path dir_, tmp_;
 };
-
-// A LayoutRaster of probabilities (p * 255) from float planes.
-LayoutRaster to_raster(const float* planes, int width, int height, const GeoReference& geo) {
-  LayoutRaster r(width, height, geo);
-  for (std::size_t i = 0; i < r.data().size(); ++i)
-    r.data()[i] = static_cast<std::uint8_t>(std::lround(std::clamp(planes[i], 0.f, 1.f) * 255));
-  return r;
-}
-
-// Uncertainty heat map: the largest per-class standard deviation, black (sure) to yellow.
-RgbImage heat_png(const std::vector<float>& variance, int width, int height) {
-  RgbImage img;
-  img.width = width, img.height = height;
-  img.rgb.assign(static_cast<std::size_t>(width) * height * 3, 0);
-  const std::size_t plane = static_cast<std::size_t>(width) * height;
-  for (std::size_t i = 0; i < plane; ++i) {
-    float v = 0;
-    for (int c = 0; c < kNumClasses; ++c) v = std::max(v, variance[c * plane + i]);
-    const float t = std::min(1.f, std::sqrt(v) / 0.5f);  // sd of a 50/50 pixel = 0.5
-    std::uint8_t* p = img.rgb.data() + i * 3;
-    p[0] = static_cast<std::uint8_t>(255 * std::min(1.f, 2 * t));
-    p[1] = static_cast<std::uint8_t>(255 * std::max(0.f, 2 * t - 1));
-    p[2] = static_cast<std::uint8_t>(80 * (1 - t));
-  }
-  return img;
-}
 
 void register_perceive(CLI::App& app, Registry& reg) {
   auto* cmd = app.add_subcommand(
@@ -195,14 +170,14 @@ void register_refine_cmd(CLI::App& app, Registry& reg) {
       std::snprintf(name, sizeof name, "sample_%02d", k);
       const float* s = r.sample.data() + static_cast<std::size_t>(k) * kNumClasses * plane;
       write_probability_tif(out.path(std::string(name) + ".tif"), s, kNumClasses, r.width, r.height, y.geo, names);
-      if (a->png) write_png(colorize(to_raster(s, r.width, r.height, y.geo)), out.path(std::string(name) + ".png"));
+      if (a->png) write_png(colorize(probability_raster(s, r.width, r.height, y.geo)), out.path(std::string(name) + ".png"));
     }
     write_probability_tif(out.path("mean.tif"), r.mean.data(), kNumClasses, r.width, r.height, y.geo, names);
     write_probability_tif(out.path("uncertainty.tif"), r.variance.data(), kNumClasses, r.width, r.height, y.geo, names);
     if (a->png) {
-      write_png(colorize(to_raster(y.data.data(), r.width, r.height, y.geo)), out.path("input.png"));
-      write_png(colorize(to_raster(r.mean.data(), r.width, r.height, y.geo)), out.path("mean.png"));
-      write_png(heat_png(r.variance, r.width, r.height), out.path("uncertainty.png"));
+      write_png(colorize(probability_raster(y.data.data(), r.width, r.height, y.geo)), out.path("input.png"));
+      write_png(colorize(probability_raster(r.mean.data(), r.width, r.height, y.geo)), out.path("mean.png"));
+      write_png(uncertainty_image(r.variance.data(), r.width, r.height), out.path("uncertainty.png"));
     }
     nlohmann::json run{{"input", fs::absolute(in).string()},
                        {"model", fs::absolute(model).string()},
