@@ -29,6 +29,8 @@ torch::Tensor refine_range(int size, double col0, double row0, double ego_col, d
 
 void RefineOptions::check() const {
   if (samples < 1 || samples > 256) throw InputError("--samples must be in 1..256");
+  if (!std::isfinite(guide_weight) || guide_weight < 0 || guide_weight > 100)
+    throw InputError("--guide-weight must be in 0..100");
   sampling.check();
 }
 
@@ -53,6 +55,25 @@ Refiner::Refiner(VQAutoencoder prior, TokenTransformer sampler)
   sampler_->eval();
 }
 
+void Refiner::set_guide(TokenTransformer guide) {
+  const auto& g = guide->config();
+  const auto& c = sampler_->config();
+  if (!g.one_step)
+    throw ModelError("refine: the guide must be a one-step refine model (train sampler --mode "
+                     "refine --one-step)");
+  if (g.vocab_size != c.vocab_size || g.window != c.window || g.cond_length != c.cond_length ||
+      g.cond_vocab_size != c.cond_vocab_size)
+    throw ModelError("refine: the guide was trained for another prior (" +
+                     std::to_string(g.vocab_size) + " codes on a " + std::to_string(g.window) +
+                     " grid, the sampler " + std::to_string(c.vocab_size) + " on " +
+                     std::to_string(c.window) + ")");
+  if (g.feature_channels != 0 && g.feature_channels != kRefineFeatureChannels)
+    throw ModelError("refine: the guide expects " + std::to_string(g.feature_channels) +
+                     " feature channels, refine makes " + std::to_string(kRefineFeatureChannels));
+  guide_ = std::move(guide);
+  guide_->eval();
+}
+
 RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& range,
                              const RefineOptions& opt) {
   opt.check();
@@ -63,8 +84,10 @@ RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& ran
     throw InputError("refine: windows must be [B, " + std::to_string(pc.in_channels) + ", " +
                      std::to_string(S) + ", " + std::to_string(S) + "]");
   auto cond = prior_->encode((prob >= 0.5).to(torch::kFloat)).flatten(1);  // [B, N]
-  torch::Tensor feats;
-  if (uses_features()) feats = refine_features(prob, range, static_cast<int>(n));
+  torch::Tensor all_feats, feats;
+  if (uses_features() || (guided() && guide_->config().feature_channels > 0))
+    all_feats = refine_features(prob, range, static_cast<int>(n));
+  if (uses_features()) feats = all_feats;
   const long K = one_step() ? 1 : opt.samples;
   torch::Tensor codes;
   if (one_step()) {
@@ -79,8 +102,15 @@ RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& ran
     for (auto* kv : {&cache.k, &cache.v})
       for (auto& t : *kv) t = t.repeat_interleave(K, 0);
     if (cache.features.defined()) cache.features = cache.features.repeat_interleave(K, 0);
+    torch::Tensor guide_logp;  // [B * K, N, V]
+    if (guided() && opt.guide_weight > 0) {
+      auto gf = guide_->config().feature_channels > 0 ? all_feats : torch::Tensor();
+      guide_logp = (torch::log_softmax(guide_->forward_one_step(cond, gf), -1) * opt.guide_weight)
+                       .repeat_interleave(K, 0);
+    }
     codes = torch::empty({B * K, N}, torch::kLong);
     for (long t = 0; t < N; ++t) {
+      if (guide_logp.defined()) logits = logits + guide_logp.select(1, t);
       auto z = sample_logits(logits, opt.sampling, gen);
       codes.select(1, t).copy_(z);
       if (t + 1 < N) logits = sampler_->step(cache, z, t);

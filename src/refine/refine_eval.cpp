@@ -1,6 +1,7 @@
 #include "mapprior/refine/refine_eval.h"
 
 #include <chrono>
+#include <cmath>
 
 #include <torch/torch.h>
 
@@ -25,8 +26,12 @@ void RefineEvalOptions::check() const {
   if (samples < 1 || samples > 256) fail("--samples must be in 1..256");
   if (!(top_p > 0 && top_p <= 1)) fail("--top-p must be in (0, 1]");
   if (!(temperature > 0)) fail("--temperature must be > 0");
-  for (const auto& [name, path] : models)
-    if (!fs::exists(path)) throw ModelError(path.string() + ": the " + name + " model does not exist");
+  if (!std::isfinite(guide_weight) || guide_weight < 0 || guide_weight > 100)
+    fail("--guide-weight must be in 0..100");
+  for (const auto& m : models)
+    for (const auto& path : {m.path, m.guide})
+      if (!path.empty() && !fs::exists(path))
+        throw ModelError(path.string() + ": the " + m.name + " model does not exist");
 }
 
 namespace {
@@ -133,11 +138,17 @@ RefineEvalResult evaluate_refine(const RefineEvalOptions& opt) {
   }
 
   const auto range = refine_range(S, 0, 0, S / 2.0, S / 2.0);
-  for (const auto& [name, path] : opt.models) {
-    Refiner refiner(load_prior(opt.prior), load_sampler(path));
+  for (const auto& m : opt.models) {
+    const std::string& name = m.name;
+    Refiner refiner(prior, load_sampler(m.path));
     RefineEvalRow row;
     row.name = name;
-    row.model = path.filename().string();
+    row.model = m.path.filename().string();
+    if (!m.guide.empty()) {
+      refiner.set_guide(load_sampler(m.guide));
+      row.model += " + " + m.guide.filename().string() + " (guide weight " +
+                   std::to_string(opt.guide_weight).substr(0, 4) + ")";
+    }
     row.thresholds.assign(C, 0.5);
     row.samples = refiner.one_step() ? 1 : opt.samples;
     IoUAccumulator iou(C);
@@ -148,10 +159,11 @@ RefineEvalResult evaluate_refine(const RefineEvalOptions& opt) {
     ro.samples = row.samples;
     ro.sampling.top_p = opt.top_p;
     ro.sampling.temperature = opt.temperature;
+    ro.guide_weight = opt.guide_weight;
     double seconds = 0;
     Progress bar("eval refine " + name, static_cast<std::uint64_t>(n), "windows");
     std::vector<float> mean(wsize), var(wsize);
-    const bool draw = !opt.figure.empty() && &name == &opt.models.front().first;
+    const bool draw = !opt.figure.empty() && &m == &opt.models.front();
     const int fig_rows = std::min(opt.figure_windows, n);
     RgbImage fig;
     if (draw) {

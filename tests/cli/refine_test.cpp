@@ -114,6 +114,15 @@ TEST(CliRefine, PerceiveThenRefineIsDeterministicAndOneStepWorks) {
   ASSERT_EQ(run(args + (tmp / "a").string(), tmp).code, 0);
   ASSERT_EQ(run(args + (tmp / "b").string(), tmp).code, 0);
   EXPECT_EQ(bytes(tmp / "a" / "mean.tif"), bytes(tmp / "b" / "mean.tif"));
+  // By default the shipped one-step model guides the autoregressive one; --guide none turns it off.
+  EXPECT_NE(bytes(tmp / "a" / "run.json").find("sampler-refine-lidar-1step.safetensors"), std::string::npos);
+  ASSERT_EQ(run(args + (tmp / "u").string() + " --guide none", tmp).code, 0);
+  EXPECT_NE(bytes(tmp / "u" / "run.json").find("\"guide\": \"\""), std::string::npos);
+  EXPECT_NE(bytes(tmp / "a" / "mean.tif"), bytes(tmp / "u" / "mean.tif"));
+  r = run(args + (tmp / "g").string() + " --guide " + (tmp / "none.safetensors").string(), tmp);
+  EXPECT_EQ(r.code, 5) << r.err;
+  EXPECT_NE(r.err.find("none.safetensors"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(tmp / "g"));
   r = run("refine --one-step --input " + (tmp / "noisy.tif").string() + " --out " + (tmp / "c").string(), tmp);
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_TRUE(fs::exists(tmp / "c" / "sample_00.tif"));

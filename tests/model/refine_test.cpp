@@ -106,3 +106,54 @@ TEST(Refiner, OneStepGivesOneSampleAndRejectsUnconditionalModels) {
   EXPECT_THROW(Refiner(prior, TokenTransformer(unc)), ModelError);
   EXPECT_THROW(r.refine(torch::rand({1, 3, pc.image_size, pc.image_size}), range, opt), InputError);
 }
+
+TEST(Refiner, GuideSteersTheSamplesTowardsTheOneStepModel) {
+  auto prior = tiny_prior();
+  const auto& pc = prior->config();
+  torch::manual_seed(4);
+  Refiner ar(prior, TokenTransformer(refine_config(pc, false)));
+  torch::manual_seed(5);
+  TokenTransformer guide(refine_config(pc, true));
+  {  // A sure guide: an untrained head gives near-uniform codes, so sharpen its logits.
+    torch::NoGradGuard ng;
+    guide->named_parameters()["head.weight"].mul_(200.0);
+  }
+  Refiner one(prior, guide);
+  auto prob = torch::rand({2, 6, pc.image_size, pc.image_size});
+  auto range = refine_range(pc.image_size, 0, 0, pc.image_size / 2.0, pc.image_size / 2.0).expand({2, 1, -1, -1});
+  RefineOptions opt;
+  opt.samples = 4;
+  const auto target = one.refine(prob, range, opt).codes;  // [2, 1, N] argmax of the guide
+  const auto unguided = ar.refine(prob, range, opt).codes;  // [2, 4, N]
+  ar.set_guide(guide);
+  EXPECT_TRUE(ar.guided());
+  opt.guide_weight = 0;  // off: the same draws as without a guide
+  EXPECT_TRUE(torch::equal(ar.refine(prob, range, opt).codes, unguided));
+  // A heavy guide makes every sample its argmax (the nucleus shrinks to one code per cell).
+  opt.guide_weight = 60;
+  const auto steered = ar.refine(prob, range, opt).codes;
+  EXPECT_TRUE(torch::equal(steered, target.expand_as(steered)));
+  EXPECT_FALSE(torch::equal(unguided, target.expand_as(unguided)));
+  // Product of experts with weight 1: agreement with the guide lies in between.
+  opt.guide_weight = 1;
+  const auto agree = [&](const torch::Tensor& c) {
+    return c.eq(target.expand_as(c)).to(torch::kFloat).mean().item<float>();
+  };
+  const float mid = agree(ar.refine(prob, range, opt).codes);
+  EXPECT_GT(mid, agree(unguided));
+  EXPECT_LT(mid, 1.0f);
+}
+
+TEST(Refiner, GuideMustBeAOneStepModelOfTheSamePrior) {
+  auto prior = tiny_prior();
+  const auto& pc = prior->config();
+  Refiner ar(prior, TokenTransformer(refine_config(pc, false)));
+  EXPECT_THROW(ar.set_guide(TokenTransformer(refine_config(pc, false))), ModelError);
+  TransformerConfig other = refine_config(pc, true);
+  other.vocab_size = other.cond_vocab_size = pc.codebook_size * 2;
+  EXPECT_THROW(ar.set_guide(TokenTransformer(other)), ModelError);
+  EXPECT_FALSE(ar.guided());
+  RefineOptions opt;
+  opt.guide_weight = -1;
+  EXPECT_THROW(opt.check(), InputError);
+}

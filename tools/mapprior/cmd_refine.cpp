@@ -115,6 +115,7 @@ void register_refine_cmd(CLI::App& app, Registry& reg) {
       "with the ego at the frame's centre.");
   struct Args {
     std::string input, out, prior = (kModels / "prior.safetensors").string(), model, preset = "lidar";
+    std::string guide = "auto";
     bool one_step = false, png = true;
     RefineMapOptions map;
   };
@@ -133,6 +134,13 @@ void register_refine_cmd(CLI::App& app, Registry& reg) {
                   "Which shipped model: the one trained on this perception preset")
       ->check(CLI::IsMember({"camera", "lidar"}));
   cmd->add_option("--model", a->model, "A refine sampler .safetensors (overrides --preset/--one-step)");
+  cmd->add_option("--guide", a->guide,
+                  "A one-step refine model that guides the autoregressive sampling: each token "
+                  "is drawn from the product of the two models' probabilities (see "
+                  "--guide-weight). auto = the preset's shipped one-step model, unless --model "
+                  "is given; none = unguided");
+  cmd->add_option("--guide-weight", a->map.refine.guide_weight,
+                  "Weight of the guide's log-probabilities (0 = unguided)");
   cmd->add_option("--prior", a->prior, "The prior the model was trained with");
   cmd->add_option("--overlap", a->map.overlap, "Pixels shared by neighbouring tiles");
   cmd->add_option("--ego-col", a->map.ego_col, "Ego column in pixels (default: centre)");
@@ -153,6 +161,16 @@ void register_refine_cmd(CLI::App& app, Registry& reg) {
                        (a->one_step ? " --one-step" : "") + "` or pass --model");
     if (!fs::exists(a->prior)) throw ModelError(a->prior + ": the prior's weights do not exist");
     Refiner refiner(load_prior(a->prior), load_sampler(model));
+    fs::path guide = a->guide == "auto" || a->guide == "none" ? fs::path() : fs::path(a->guide);
+    if (a->guide == "auto" && a->model.empty() && !a->one_step &&
+        fs::exists(kModels / ("sampler-refine-" + a->preset + "-1step.safetensors")))
+      guide = kModels / ("sampler-refine-" + a->preset + "-1step.safetensors");
+    if (!guide.empty() && !refiner.one_step() && a->map.refine.guide_weight > 0) {
+      if (!fs::exists(guide))
+        throw ModelError(guide.string() + ": the guide model does not exist; pass --guide "
+                         "PATH or --guide none");
+      refiner.set_guide(load_sampler(guide));
+    }
     StagedDir out(a->out);
     const auto t0 = std::chrono::steady_clock::now();
     std::unique_ptr<Progress> bar;
@@ -182,6 +200,8 @@ void register_refine_cmd(CLI::App& app, Registry& reg) {
     nlohmann::json run{{"input", fs::absolute(in).string()},
                        {"model", fs::absolute(model).string()},
                        {"prior", fs::absolute(a->prior).string()},
+                       {"guide", refiner.guided() ? fs::absolute(guide).string() : ""},
+                       {"guide_weight", refiner.guided() ? a->map.refine.guide_weight : 0.f},
                        {"width", r.width}, {"height", r.height}, {"tiles", r.tiles},
                        {"samples", r.samples}, {"top_p", a->map.refine.sampling.top_p},
                        {"temperature", a->map.refine.sampling.temperature},
@@ -233,8 +253,12 @@ void register_eval_refine_cmd(CLI::App& eval, Registry& reg) {
   cmd->add_option("--data", a->data, "Dataset directory with val.mpw")->required();
   cmd->add_option("--prior", a->prior, "The prior's .safetensors");
   cmd->add_option("--model", a->models,
-                  "NAME=PATH rows (repeatable); default: mapprior and mapprior-1step, the shipped "
-                  "models of the preset that exist");
+                  "NAME=PATH rows (repeatable), or NAME=AR+GUIDE for an autoregressive model "
+                  "guided by a one-step one; default, of the preset's shipped models that exist: "
+                  "mapprior (autoregressive guided by one-step, as `refine` runs it), "
+                  "mapprior-unguided and mapprior-1step");
+  cmd->add_option("--guide-weight", a->o.guide_weight,
+                  "Weight of the guide's log-probabilities in guided rows (0 = unguided)");
   cmd->add_option("--windows", a->o.windows, "Val windows, evenly spaced");
   cmd->add_option("--samples", a->o.samples, "K for autoregressive models");
   cmd->add_option("--top-p", a->o.top_p, "Nucleus sampling mass");
@@ -254,13 +278,21 @@ void register_eval_refine_cmd(CLI::App& eval, Registry& reg) {
       const auto eq = m.find('=');
       if (eq == std::string::npos || eq == 0)
         throw InputError("--model " + m + ": give NAME=PATH, for example mapprior=sampler.safetensors");
-      a->o.models.emplace_back(m.substr(0, eq), m.substr(eq + 1));
+      RefineEvalModel row{m.substr(0, eq), m.substr(eq + 1), {}};
+      const std::string path = row.path.string();
+      const auto plus = path.rfind('+');
+      if (plus != std::string::npos && !fs::exists(row.path)) {
+        row.path = path.substr(0, plus);
+        row.guide = path.substr(plus + 1);
+      }
+      a->o.models.push_back(std::move(row));
     }
     if (a->models.empty()) {
-      for (const auto& [name, file] :
-           {std::pair<std::string, std::string>{"mapprior", "sampler-refine-" + a->o.preset + ".safetensors"},
-            {"mapprior-1step", "sampler-refine-" + a->o.preset + "-1step.safetensors"}})
-        if (fs::exists(kModels / file)) a->o.models.emplace_back(name, kModels / file);
+      const fs::path ar = kModels / ("sampler-refine-" + a->o.preset + ".safetensors");
+      const fs::path one = kModels / ("sampler-refine-" + a->o.preset + "-1step.safetensors");
+      if (fs::exists(ar) && fs::exists(one)) a->o.models.push_back({"mapprior", ar, one});
+      if (fs::exists(ar)) a->o.models.push_back({fs::exists(one) ? "mapprior-unguided" : "mapprior", ar, {}});
+      if (fs::exists(one)) a->o.models.push_back({"mapprior-1step", one, {}});
     }
     RefineEvalResult r = evaluate_refine(a->o);
     const auto j = to_json(r);

@@ -46,6 +46,11 @@ struct RefineOptions {
   int samples = 15;            // K, per window (the one-step model always gives 1)
   SamplingOptions sampling{1.0f, 0, 0.9f};  // temperature, top-k, top-p
   std::uint64_t seed = 1;
+  // Guidance by a one-step model (Refiner::set_guide): at every autoregressive step the logits
+  // are log p_AR(z_t | z_<t, c, x) + guide_weight * log p_1step(z_t | c, x), a product of the two
+  // experts. 0 = off. The one-step model knows each cell from y' alone; the autoregressive model
+  // keeps the samples coherent and diverse.
+  float guide_weight = 1.0f;
   void check() const;          // InputError naming the option
 };
 
@@ -61,6 +66,10 @@ class Refiner {
   Refiner(VQAutoencoder prior, TokenTransformer sampler);
   RefineOutput refine(const torch::Tensor& prob, const torch::Tensor& range,
                       const RefineOptions& opt);
+  // A one-step refine model for the same prior that guides the autoregressive sampling (see
+  // RefineOptions::guide_weight). ModelError when it is not one.
+  void set_guide(TokenTransformer guide);
+  bool guided() const { return !guide_.is_empty(); }
   bool one_step() const { return sampler_->config().one_step; }
   bool uses_features() const { return sampler_->config().feature_channels > 0; }
   VQAutoencoder& prior() { return prior_; }
@@ -68,6 +77,7 @@ class Refiner {
  private:
   VQAutoencoder prior_;
   TokenTransformer sampler_;
+  TokenTransformer guide_{nullptr};
 };
 
 // A whole BEV frame of any size: tiled into windows of the prior's size that overlap by

@@ -6,7 +6,8 @@
 // refine rows also the AUROC of their uncertainty as a predictor of their error.
 //
 //   RefineEvalOptions o;  o.data = "data/ds";  o.prior = "prior.safetensors";  o.preset = "lidar";
-//   o.models = {{"mapprior", "sampler-refine-lidar.safetensors"}};
+//   o.models = {{"mapprior", "sampler-refine-lidar.safetensors"},
+//               {"guided", "sampler-refine-lidar.safetensors", "sampler-refine-lidar-1step.safetensors"}};
 //   RefineEvalResult r = evaluate_refine(o);
 //   nlohmann::json j = to_json(r);
 #include <cstdint>
@@ -24,15 +25,22 @@ namespace mapprior {
 
 namespace fs = std::filesystem;
 
+struct RefineEvalModel {
+  std::string name;               // the row's name
+  fs::path path;                  // the refine sampler
+  fs::path guide;                 // a one-step model guiding an autoregressive one; empty = none
+};
+
 struct RefineEvalOptions {
   fs::path data;                  // directory with val.mpw
   fs::path prior;                 // the prior's .safetensors
   std::string preset = "lidar";   // perception preset
-  std::vector<std::pair<std::string, fs::path>> models;  // row name, refine sampler
+  std::vector<RefineEvalModel> models;
   int windows = 150;              // val windows, evenly spaced over the split
   int samples = 15;               // K for autoregressive models
   float top_p = 0.9f;
   float temperature = 1.0f;
+  float guide_weight = 1.0f;      // for rows with a guide (RefineOptions::guide_weight)
   std::uint64_t seed = 1;         // perception and sampling
   int threads = 0;                // for the report (0 = whatever is set)
   fs::path figure;                // PNG: per window input, ground truth, 3 samples, uncertainty,
@@ -43,7 +51,7 @@ struct RefineEvalOptions {
 
 struct RefineEvalRow {
   std::string name;
-  std::string model;              // file name, or "simulated perception"
+  std::string model;              // file name ("AR + GUIDE" when guided), or "simulated perception"
   IoUResult iou;
   bool best_threshold = false;    // baseline: IoU/mIoU at each class's best threshold
   std::vector<double> thresholds; // per class, the threshold used for IoU and MMD
