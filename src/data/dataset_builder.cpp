@@ -307,6 +307,15 @@ nlohmann::json stats_json(const SplitStats& s, const std::vector<PreparedSource>
 
 DatasetManifest build_dataset(const DatasetBuildOptions& o) {
   o.check();
+  // A failed build (a bad source, Ctrl-C) leaves no --out directory it made.
+  struct RemoveIfEmpty {
+    fs::path dir;
+    bool armed;
+    ~RemoveIfEmpty() {
+      std::error_code ec;
+      if (armed) fs::remove(dir, ec);  // only succeeds when empty
+    }
+  } cleanup{o.out, !fs::exists(o.out)};
   ensure_writable_dir(o.out);
   InterruptGuard guard;
   auto t0 = std::chrono::steady_clock::now();
@@ -421,6 +430,7 @@ DatasetManifest build_dataset(const DatasetBuildOptions& o) {
     fs::remove_all(tmp_dir, ec);
     throw;
   }
+  cleanup.armed = false;
   log::info() << "wrote " << o.train_windows << " train and " << o.val_windows
               << " val windows to " << o.out.string();
   return {m};

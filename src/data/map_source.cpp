@@ -103,53 +103,67 @@ nlohmann::json render_map(const fs::path& input, const fs::path& out_dir,
   options.check();
   std::error_code ec;
   if (!fs::exists(input, ec)) throw InputError(input.string() + ": no such file; check the path");
+  const bool existed = fs::exists(out_dir, ec);
   ensure_writable_dir(out_dir);  // before the (slow) read, so a bad --out fails fast
   fs::path tif = out_dir / "map.tif", png = out_dir / "overview.png",
            route_json = out_dir / "route.geojson";
-  if (options.route_chain && detect_format(input) != MapFormat::kSumoNet)
-    throw InputError(input.string() + ": --route-chain needs a SUMO .net.xml (the chain follows "
-                                      "its edges)");
-  if (same_file(input, tif) || same_file(input, png) || same_file(input, route_json))
-    throw InputError(input.string() + ": the input would be overwritten by the output; choose "
-                                      "another --out directory");
-
-  auto t0 = clock::now();
-  LayoutRaster r = read_map(input, options.read);
-  auto t1 = clock::now();
-  log::info() << "read " << input.string() << ": " << r.width() << " x " << r.height() << " px ("
-              << r.width() * r.geo.resolution << " m x " << r.height() * r.geo.resolution
-              << " m) in " << secs(t0, t1) << " s";
-  Route chain;
-  if (options.route_chain) {  // before any output, so a net without roads leaves none
-    chain = longest_road_chain(parse_sumo_net(input), options.chain);
-    log::info() << "road chain: " << chain.length() << " m, " << chain.points().size()
-                << " points";
-  }
-  write_geotiff(r, tif);
-  auto t2 = clock::now();
-  log::info() << "wrote " << tif.string() << " in " << secs(t1, t2) << " s";
-  write_overview_png(r, png, options.max_side);
-  auto t3 = clock::now();
-  log::info() << "wrote " << png.string() << " in " << secs(t2, t3) << " s";
-
   nlohmann::json j;
-  j["input"] = input.string();
-  j["geotiff"] = tif.string();
-  j["overview"] = png.string();
-  j["width"] = r.width();
-  j["height"] = r.height();
-  j["resolution_m"] = r.geo.resolution;
-  j["crs"] = r.geo.crs;
-  j["geotransform"] = r.geo.geotransform();
-  nlohmann::json fr;
-  for (int c = 0; c < kNumClasses; ++c) fr[class_name(c)] = r.class_fraction(c);
-  j["class_fractions"] = fr;
-  if (options.route_chain) {
-    write_route_geojson(chain, r.geo, route_json);
-    j["route"] = route_json.string();
-    j["route_length_m"] = chain.length();
+  try {
+    if (options.route_chain && detect_format(input) != MapFormat::kSumoNet)
+      throw InputError(input.string() +
+                       ": --route-chain needs a SUMO .net.xml (the chain follows "
+                       "its edges)");
+    if (same_file(input, tif) || same_file(input, png) || same_file(input, route_json))
+      throw InputError(input.string() +
+                       ": the input would be overwritten by the output; choose "
+                       "another --out directory");
+
+    auto t0 = clock::now();
+    LayoutRaster r = read_map(input, options.read);
+    auto t1 = clock::now();
+    log::info() << "read " << input.string() << ": " << r.width() << " x " << r.height() << " px ("
+                << r.width() * r.geo.resolution << " m x " << r.height() * r.geo.resolution
+                << " m) in " << secs(t0, t1) << " s";
+    Route chain;
+    if (options.route_chain) {  // before any output, so a net without roads leaves none
+      chain = longest_road_chain(parse_sumo_net(input), options.chain);
+      log::info() << "road chain: " << chain.length() << " m, " << chain.points().size()
+                  << " points";
+    }
+    // All outputs go to temporaries and are renamed together: a failure (a full disk while
+    // writing the PNG) leaves neither half of the pair.
+    AtomicFile tif_f(tif), png_f(png), route_f(route_json);
+    write_geotiff(r, tif_f.temp_path());
+    auto t2 = clock::now();
+    log::info() << "wrote " << tif.string() << " in " << secs(t1, t2) << " s";
+    write_overview_png(r, png_f.temp_path(), options.max_side);
+    auto t3 = clock::now();
+    log::info() << "wrote " << png.string() << " in " << secs(t2, t3) << " s";
+    if (options.route_chain) write_route_geojson(chain, r.geo, route_f.temp_path());
+    tif_f.commit();
+    png_f.commit();
+    if (options.route_chain) route_f.commit();
+
+    j["input"] = input.string();
+    j["geotiff"] = tif.string();
+    j["overview"] = png.string();
+    j["width"] = r.width();
+    j["height"] = r.height();
+    j["resolution_m"] = r.geo.resolution;
+    j["crs"] = r.geo.crs;
+    j["geotransform"] = r.geo.geotransform();
+    nlohmann::json fr;
+    for (int c = 0; c < kNumClasses; ++c) fr[class_name(c)] = r.class_fraction(c);
+    j["class_fractions"] = fr;
+    if (options.route_chain) {
+      j["route"] = route_json.string();
+      j["route_length_m"] = chain.length();
+    }
+    j["seconds"] = {{"read", secs(t0, t1)}, {"geotiff", secs(t1, t2)}, {"overview", secs(t2, t3)}};
+  } catch (...) {
+    if (!existed) fs::remove(out_dir, ec);  // only when empty: what we made and did not fill
+    throw;
   }
-  j["seconds"] = {{"read", secs(t0, t1)}, {"geotiff", secs(t1, t2)}, {"overview", secs(t2, t3)}};
   return j;
 }
 

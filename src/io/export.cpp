@@ -1,5 +1,7 @@
 #include "mapprior/io/export.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <chrono>
 #include <random>
@@ -8,6 +10,7 @@
 
 #include "mapprior/core/atomic_file.h"
 #include "mapprior/core/error.h"
+#include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
 #include "mapprior/io/png.h"
 #include "mapprior/io/route_io.h"
@@ -126,6 +129,25 @@ nlohmann::json ExportReport::to_json() const {
   return j;
 }
 
+std::uint64_t estimate_export_bytes(double mapped_px, bool with_route,
+                                    const ExportOptions& options) {
+  // Per mapped pixel, about twice what the 30 km benchmark strip measured (docs/benchmarks.md:
+  // GeoTIFF 0.93 MB, PNGs 0.93 MB, glTF 14.2 MB for 11.5 Mpx mapped): a noisier map compresses
+  // worse.
+  std::set<std::string> want;
+  for (const auto& f : options.formats) want.insert(canonical_format(f));
+  double bytes = 1 << 20;  // route.geojson, run.json, file system slack
+  if (want.count("geotiff")) bytes += 0.2 * mapped_px;
+  if (want.count("png")) bytes += 0.2 * mapped_px;
+  if (want.count("gltf")) bytes += 2.5 * mapped_px;
+  if (want.count("gpkg")) bytes += 2.5 * mapped_px;
+  if (want.count("geojson")) bytes += 5.0 * mapped_px;
+  if (want.count("gif") && with_route)
+    bytes += static_cast<double>(options.gif.max_frames) * options.gif.frame_size *
+             options.gif.frame_size;  // one byte per pixel before LZW
+  return static_cast<std::uint64_t>(std::min(bytes, 1.8e19));
+}
+
 ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::path& out_dir,
                         const ExportOptions& options) {
   options.check();
@@ -144,13 +166,24 @@ ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::p
 
   const bool existed = fs::exists(out_dir);
   ensure_writable_dir(out_dir);
-  const fs::path staging = out_dir / (".mapprior-export-" + random_tag());
+  // A first Ctrl-C stops between formats and removes the staging directory (a second one exits
+  // at once and leaves it, hidden, behind).
+  InterruptGuard guard;
+  auto stop_if_interrupted = [&] {
+    if (interrupted())
+      throw Interrupted("export interrupted; nothing was written to " + out_dir.string());
+  };
+  if (const int n = remove_stale_temporaries(out_dir))
+    log::info() << out_dir.string() << ": removed " << n << " temporaries of an earlier killed run";
+  const fs::path staging =
+      out_dir / (".mapprior-export-" + std::to_string(::getpid()) + "-" + random_tag());
   ExportReport rep;
   try {
     fs::create_directory(staging);
     std::vector<std::pair<std::string, fs::path>> made;  // format, path relative to staging
     for (const auto& f : export_formats()) {
       if (!want.count(f)) continue;
+      stop_if_interrupted();
       const auto t0 = std::chrono::steady_clock::now();
       std::vector<fs::path> rel;
       if (f == "geotiff") {
@@ -205,6 +238,7 @@ ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::p
       rep.route_length_m = route->length();
     }
 
+    stop_if_interrupted();
     // Move everything in; an old output of the same name is kept aside until all moves worked.
     std::vector<std::pair<fs::path, fs::path>> moved, backups;  // (target, from/backup)
     try {

@@ -56,7 +56,9 @@ void set_georeference(GDALDataset* ds, const LayoutRaster& r, const fs::path& ta
     throw_gdal_error<OutputError>(target.string() + ": cannot set the geotransform");
   if (!r.geo.crs.empty()) {
     OGRSpatialReference srs;
-    if (srs.SetFromUserInput(r.geo.crs.c_str()) != OGRERR_NONE)
+    if (srs.SetFromUserInput(r.geo.crs.c_str(),
+                             OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+        OGRERR_NONE)
       throw InputError(target.string() + ": the raster's CRS '" + r.geo.crs.substr(0, 120) +
                        "' cannot be parsed; give WKT, a PROJ string or EPSG:<code>");
     if (ds->SetSpatialRef(&srs) != CE_None)
@@ -112,14 +114,16 @@ void write_pixels(GDALDataset* ds, const LayoutRaster& r, const std::vector<int>
     }
     if (ds->RasterIO(GF_Write, 0, y0, w, rows, buf.data(), w, rows, GDT_Byte, nb,
                      band_map.data(), 1, w, static_cast<GSpacing>(n), nullptr) != CE_None)
-      throw_gdal_error<OutputError>(target.string() + ": write failed; is the disk full?");
+      throw_gdal_error<OutputError>(target.string() + ": write failed" +
+                                    disk_full_hint(target.parent_path()));
     if (masked) {
       std::vector<std::uint8_t> m(n);
       const std::uint8_t* v = r.valid().data() + static_cast<std::size_t>(y0) * w;
       for (std::size_t i = 0; i < n; ++i) m[i] = v[i] ? 255 : 0;
       if (ds->GetRasterBand(1)->GetMaskBand()->RasterIO(GF_Write, 0, y0, w, rows, m.data(), w,
                                                         rows, GDT_Byte, 0, 0, nullptr) != CE_None)
-        throw_gdal_error<OutputError>(target.string() + ": writing the nodata mask failed");
+        throw_gdal_error<OutputError>(target.string() + ": writing the nodata mask failed" +
+                                      disk_full_hint(target.parent_path()));
     }
   }
 }
@@ -129,10 +133,12 @@ void close_checked(DatasetPtr& ds, const fs::path& target) {
   gdal_clear_error();
   ds->FlushCache();
   if (CPLGetLastErrorType() == CE_Failure)
-    throw_gdal_error<OutputError>(target.string() + ": flushing the GeoTIFF failed");
+    throw_gdal_error<OutputError>(target.string() + ": flushing the GeoTIFF failed" +
+                                  disk_full_hint(target.parent_path()));
   ds.reset();
   if (CPLGetLastErrorType() == CE_Failure)
-    throw_gdal_error<OutputError>(target.string() + ": closing the GeoTIFF failed");
+    throw_gdal_error<OutputError>(target.string() + ": closing the GeoTIFF failed" +
+                                  disk_full_hint(target.parent_path()));
 }
 
 // Writes one GeoTIFF holding `classes` to `temp` (the final name is only used in messages).
@@ -260,6 +266,12 @@ LayoutRaster read_geotiff(const fs::path& path) {
                      ", need " + std::to_string(kNumClasses) + " (" + all_class_names() +
                      "); a layer stack has one band per class");
   const int w = ds->GetRasterXSize(), h = ds->GetRasterYSize();
+  // The same bound as the SUMO rasterizer: ~10 km x 10 km at 0.5 m/px, 2.4 GB of planes.
+  constexpr double kMaxPixels = 4e8;
+  if (static_cast<double>(w) * h > kMaxPixels)
+    throw InputError(name + ": " + std::to_string(w) + " x " + std::to_string(h) +
+                     " px is over the limit of 4e8 px (2.4 GB in memory); crop it first "
+                     "(gdal_translate -srcwin)");
 
   // Band -> class: by description when the six descriptions name the six classes, else by order.
   std::vector<int> cls(nb);
@@ -287,6 +299,11 @@ LayoutRaster read_geotiff(const fs::path& path) {
   GeoReference geo;
   double gt[6];
   if (ds->GetGeoTransform(gt) == CE_None) {
+    for (double v : gt)
+      if (!std::isfinite(v))
+        throw InputError(name +
+                         ": the geotransform has a value that is not a finite number; "
+                         "fix its georeference (gdal_edit.py -a_ullr or -a_srs)");
     if (gt[2] != 0.0 || gt[4] != 0.0)
       throw InputError(name + ": the geotransform is rotated; warp it north-up first "
                               "(gdalwarp " + name + " out.tif)");

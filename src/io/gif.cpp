@@ -35,15 +35,16 @@ struct GifWriter {
   }
   void check(int status, const char* what) {
     if (status == GIF_ERROR)
-      throw OutputError(name + ": " + what + " failed (" + gif_error(gif->Error) +
-                        "); is the disk full?");
+      throw OutputError(name + ": " + what + " failed (" + gif_error(gif->Error) + ")" +
+                        disk_full_hint(fs::path(name).parent_path()));
   }
   void close() {
     int err = 0;
     GifFileType* g = gif;
     gif = nullptr;
     if (EGifCloseFile(g, &err) == GIF_ERROR)
-      throw OutputError(name + ": finishing the GIF failed (" + gif_error(err) + ")");
+      throw OutputError(name + ": finishing the GIF failed (" + gif_error(err) + ")" +
+                        disk_full_hint(fs::path(name).parent_path()));
   }
 };
 

@@ -367,8 +367,10 @@ GltfStats write_glb(const LayoutRaster& raster, const fs::path& path, const Gltf
     tinygltf::TinyGLTF writer;
     bool ok = writer.WriteGltfSceneToStream(&model, stream, false, true);
     stream.flush();
+    if (ok && stream) stream.close();
     if (!ok || !stream)
-      throw OutputError(path.string() + ": writing the glTF failed (disk full?)");
+      throw OutputError(path.string() + ": writing the glTF failed" +
+                        disk_full_hint(path.parent_path()));
   }
   out.commit();
   stats.file_bytes = fs::file_size(path);

@@ -1,3 +1,4 @@
+#include "mapprior/core/atomic_file.h"
 #include "mapprior/io/vector.h"
 
 #include <algorithm>
@@ -149,7 +150,9 @@ VectorStats write_vector(const LayoutRaster& raster, const fs::path& path,
   if (!raster.geo.crs.empty()) {
     srs = std::make_unique<OGRSpatialReference>();
     srs->SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-    if (srs->SetFromUserInput(raster.geo.crs.c_str()) != OGRERR_NONE)
+    if (srs->SetFromUserInput(raster.geo.crs.c_str(),
+                              OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+        OGRERR_NONE)
       throw InputError(path.string() + ": the raster's CRS cannot be parsed: " + raster.geo.crs);
   } else if (options.rfc7946) {
     throw InputError(path.string() + ": RFC 7946 GeoJSON needs a georeferenced raster (it has no CRS)");
@@ -229,9 +232,15 @@ VectorStats write_vector(const LayoutRaster& raster, const fs::path& path,
       stats.centerline_length_m += len;
     }
     if (tx && ds->CommitTransaction() != OGRERR_NONE)
-      throw_gdal_error<OutputError>(path.string() + ": cannot finish writing (disk full?)");
+      throw_gdal_error<OutputError>(path.string() + ": cannot finish writing" +
+                                    disk_full_hint(path.parent_path()));
     ds->FlushCache();
-  }  // closes the dataset
+    gdal_clear_error();
+    ds.reset();  // closes the dataset: a full disk may show only here
+    if (CPLGetLastErrorType() == CE_Failure)
+      throw_gdal_error<OutputError>(path.string() + ": closing the file failed" +
+                                    disk_full_hint(path.parent_path()));
+  }
   std::error_code ec;
   fs::rename(temp, path, ec);
   if (ec)

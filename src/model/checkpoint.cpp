@@ -1,3 +1,4 @@
+#include "mapprior/core/atomic_file.h"
 #include "mapprior/model/checkpoint.h"
 
 #include "mapprior/model/transformer.h"
@@ -117,6 +118,26 @@ nlohmann::json read_model_card(const fs::path& path) {
     out["card"] = card->second;  // a plain-text card is fine too
   }
   return out;
+}
+
+void save_training_checkpoint(torch::serialize::OutputArchive& archive, const fs::path& path) {
+  // Serialized in memory first: LibTorch's file writer finishes the zip in its destructor, so a
+  // write that fails there (a full disk) threw from a destructor and aborted the process.
+  std::string bytes;
+  try {
+    archive.save_to([&bytes](const void* data, std::size_t n) -> std::size_t {
+      bytes.append(static_cast<const char*>(data), n);
+      return n;
+    });
+  } catch (const c10::Error& e) {
+    throw OutputError(path.string() + ": cannot serialize the checkpoint (" +
+                      std::string(e.what_without_backtrace()).substr(0, 200) + ")");
+  }
+  try {
+    write_file_atomic(path, bytes);
+  } catch (const OutputError& e) {
+    throw OutputError(std::string(e.what()) + "; the previous checkpoint is kept");
+  }
 }
 
 nlohmann::json open_training_checkpoint(torch::serialize::InputArchive& archive,

@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "mapprior/core/error.h"
+#include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
 #include "mapprior/core/progress.h"
 
@@ -398,6 +399,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
       out = centred(route.point_at(s));
       cleanup = false;
       bar.tick();
+      if (interrupted()) throw Interrupted("interrupted while sampling; nothing was written");
       if (needs_sampling(out)) return true;
     }
     while (l.next_token < strip.order.size()) {
@@ -518,6 +520,7 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
     (void)C;
     sink(tile);
     bar.tick();
+    if (interrupted()) throw Interrupted("interrupted while decoding; nothing was written");
   }
   bar.finish();
 }

@@ -1,5 +1,6 @@
 #include "mapprior/model/safetensors.h"
 
+#include <cerrno>
 #include <cstring>
 #include <fstream>
 #include <vector>
@@ -132,7 +133,10 @@ void write_safetensors(const SafeTensors& st, const fs::path& path, StorageDtype
       f.write(static_cast<const char*>(t.data_ptr()),
               static_cast<std::streamsize>(t.numel() * t.element_size()));
     f.flush();
-    if (!f) throw OutputError(path.string() + ": write failed (disk full?)");
+    if (f) f.close();
+    if (!f)
+      throw OutputError(path.string() + ": write failed (" + std::strerror(errno) + ")" +
+                        disk_full_hint(path.parent_path()));
   }
   out.commit();
 }

@@ -1,7 +1,9 @@
 #include "mapprior/model/sampler_trainer.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
+#include <cstring>
 #include <fstream>
 #include <iomanip>
 #include <optional>
@@ -107,7 +109,11 @@ class TokenCache {
       o.write(reinterpret_cast<const char*>(have_.data()), static_cast<std::streamsize>(have_.size()));
       o.write(reinterpret_cast<const char*>(codes_.data()),
               static_cast<std::streamsize>(codes_.size() * sizeof(std::int16_t)));
-      if (!o) throw OutputError(path.string() + ": cannot write the code cache");
+      o.flush();  // before the check: buffered bytes that do not fit fail only here
+      if (o) o.close();
+      if (!o)
+        throw OutputError(path.string() + ": cannot write the code cache (" + std::strerror(errno) +
+                          ")" + disk_full_hint(path.parent_path()));
     }
     f.commit();
   }
@@ -243,7 +249,6 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     ds->require(pc.in_channels, pc.image_size, "the prior " + opt.prior.string(),
                 "build the dataset with the prior's window size or pass the prior trained on it");
   }
-  ensure_writable_dir(opt.out);
 
   // Config: the checkpoint's when resuming, else --config or the defaults, sized to the prior.
   TransformerConfig cfg;
@@ -281,6 +286,9 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     throw InputError("--mode uncond trains a model without condition tokens or features; set "
                      "cond_length and feature_channels to 0");
   if (cfg.orders != 8) throw InputError("the sampler config needs orders = 8 (the dihedral scan orders)");
+  ensure_writable_dir(opt.out);  // after every input check: a bad input leaves no run directory
+  if (const int n = remove_stale_temporaries(opt.out))
+    log::info() << opt.out.string() << ": removed " << n << " temporaries of an earlier killed run";
 
   torch::manual_seed(opt.seed);
   TokenTransformer model(cfg);
@@ -387,9 +395,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     root.write("rng", gen.get_state());
     // Dropout draws from the default generator: saved too, so a resumed run matches one run.
     root.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
-    AtomicFile f(ckpt_path);
-    root.save_to(f.temp_path().string());
-    f.commit();
+    save_training_checkpoint(root, ckpt_path);
     train_codes.save(codes_path, prior_id);
     save_sampler(model, weights_path, opt.mode, card());
     log::debug() << "checkpoint (" << why << ") at step " << st.step;

@@ -126,10 +126,9 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     throw InputError(ckpt_path.string() + ": no checkpoint to resume; drop --resume to start a "
                      "new run");
   if (!opt.resume && fs::exists(ckpt_path))
-    throw InputError(ckpt_path.string() + ": a run already exists here; pass --resume to continue "
+    throw InputError(ckpt_path.string() +
+                     ": a run already exists here; pass --resume to continue "
                      "it or choose another --out");
-  ensure_writable_dir(opt.out);
-
   WindowDataset train(opt.data / "train.mpw");
   WindowDataset val(opt.data / "val.mpw");
 
@@ -157,6 +156,9 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
   cfg.check();
   check_dataset(train, cfg);
   check_dataset(val, cfg);
+  ensure_writable_dir(opt.out);  // after every input check: a bad input leaves no run directory
+  if (const int n = remove_stale_temporaries(opt.out))
+    log::info() << opt.out.string() << ": removed " << n << " temporaries of an earlier killed run";
 
   torch::manual_seed(opt.seed);
   VQAutoencoder model(cfg);
@@ -253,9 +255,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     root.write("wall_seconds", torch::tensor(st.wall_seconds, torch::kDouble));
     root.write("codebook_initialized", torch::tensor(st.codebook_initialized));
     root.write("rng", gen.get_state());
-    AtomicFile f(ckpt_path);
-    root.save_to(f.temp_path().string());
-    f.commit();
+    save_training_checkpoint(root, ckpt_path);
     if (opt.export_each_checkpoint || std::string(why) == "final")
       save_prior(model, weights_path, card(), StorageDtype::kF16);
     log::debug() << "checkpoint (" << why << ") at step " << st.step;

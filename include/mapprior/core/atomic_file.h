@@ -5,6 +5,7 @@
 //   AtomicFile out(dir / "map.tif");
 //   write_geotiff(raster, out.temp_path());   // or std::ofstream(out.temp_path())
 //   out.commit();                              // rename; the destructor removes the temp otherwise
+#include <cstdint>
 #include <filesystem>
 #include <string>
 
@@ -41,5 +42,24 @@ void ensure_writable_dir(const fs::path& dir);
 void require_input_file(const fs::path& path, const std::string& what = "input file");
 // The same path, made absolute and normalised, for comparisons that protect inputs.
 bool same_file(const fs::path& a, const fs::path& b);
+
+// Removes the temporaries (.NAME.tmp-PID-*, .mapprior-export-PID-*, .partial-PID) that a process
+// killed with SIGKILL left in dir, when that PID no longer runs; returns how many.
+int remove_stale_temporaries(const fs::path& dir);
+
+// Throws InputError naming the path when the file is larger than max_bytes, before a reader
+// loads it whole (a 10 GB net would otherwise exhaust memory).
+void require_input_size(const fs::path& path, std::uint64_t max_bytes,
+                        const std::string& what = "input file");
+// Bytes free to this user on the file system of dir (or its nearest existing parent).
+// MAPPRIOR_FREE_BYTES, when set, replaces the measured value (for tests of the check).
+std::uint64_t free_bytes(const fs::path& dir);
+// Throws OutputError naming the directory and "no space" when fewer than `need` bytes are free.
+void require_free_space(const fs::path& dir, std::uint64_t need, const std::string& what);
+// "; no space left on device" when the file system of dir is (nearly) full, else "": for the
+// messages of writers whose libraries report only "write failed".
+std::string disk_full_hint(const fs::path& dir);
+// "12.3 MB": a byte count for messages.
+std::string human_bytes(std::uint64_t bytes);
 
 }  // namespace mapprior

@@ -71,6 +71,12 @@ struct ExportReport {
 ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::path& out_dir,
                         const ExportOptions& options);
 
+// About how many bytes export_map writes for a map of `mapped_px` mapped pixels (an upper
+// estimate from measured outputs: compressed rasters and meshes of road layouts, a GIF frame
+// uncompressed). generate checks the free space against it before it starts.
+std::uint64_t estimate_export_bytes(double mapped_px, bool with_route,
+                                    const ExportOptions& options);
+
 // Reads the map (read_geotiff) and the route (read_route, in the map's frame), then export_map.
 ExportReport export_files(const fs::path& map_path, const fs::path& route_path,
                           const fs::path& out_dir, const ExportOptions& options);

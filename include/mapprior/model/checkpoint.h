@@ -37,5 +37,8 @@ nlohmann::json read_model_card(const fs::path& path);
 // model config JSON stored in it. Throws ModelError naming the file when it cannot be read.
 nlohmann::json open_training_checkpoint(torch::serialize::InputArchive& archive,
                                         const fs::path& path);
+// Writes a training checkpoint through a temporary file and a rename, so a crash or a full disk
+// keeps the previous one. Throws OutputError naming the file (and "no space" when it is full).
+void save_training_checkpoint(torch::serialize::OutputArchive& archive, const fs::path& path);
 
 }  // namespace mapprior
