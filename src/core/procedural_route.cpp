@@ -90,6 +90,10 @@ double parse_length(const std::string& text) {
   else throw InputError("--length '" + text + "': unknown unit '" + unit + "'; use m or km");
   if (!(v > 0) || !std::isfinite(v))
     throw InputError("--length '" + text + "': the length must be > 0");
+  if (v * scale > kMaxRouteLength)
+    throw InputError("--length '" + text + "': more than the limit of " +
+                     std::to_string(static_cast<long>(kMaxRouteLength / 1000)) +
+                     " km (the map is one raster in memory); generate it in pieces");
   return v * scale;
 }
 

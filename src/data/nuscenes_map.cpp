@@ -6,6 +6,7 @@
 //   {polygon_token}; road_divider, lane_divider {line_token}.
 // Rasterized as the devkit's get_map_mask does: cv::fillPoly for areas (holes cleared), and
 // cv::polylines with thickness 2 for the line layers, both into the divider class.
+#include "mapprior/core/atomic_file.h"
 #include "mapprior/data/nuscenes_map.h"
 
 #include <cmath>
@@ -96,6 +97,9 @@ LayoutRaster read_nuscenes_map(const fs::path& path, const MapReadOptions& optio
   if (fs::is_directory(path, ec)) rd.fail("is a directory, expected a nuScenes map JSON file");
   if (!(options.resolution > 0)) rd.fail("resolution must be > 0 m per pixel");
   if (options.margin < 0) rd.fail("margin must be >= 0 m");
+  // nlohmann's DOM takes about 10x the text: a 1 GB file needs ~10 GB.
+  constexpr std::uint64_t kMaxNuScenesBytes = 1ull << 30;
+  require_input_size(path, kMaxNuScenesBytes, "nuScenes map JSON");
   std::string text;
   {
     std::ifstream in(path, std::ios::binary);

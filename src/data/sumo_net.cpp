@@ -1,3 +1,4 @@
+#include "mapprior/core/atomic_file.h"
 #include "mapprior/data/sumo_net.h"
 
 #include <algorithm>
@@ -297,6 +298,9 @@ SumoNet parse_sumo_net(const fs::path& path) {
     throw InputError(path.string() + ": no such file; check the path");
   if (!fs::is_regular_file(path, ec))
     throw InputError(path.string() + ": not a regular file; pass a SUMO .net.xml file");
+  // pugixml holds the whole text and its DOM in memory: about 3x the file.
+  constexpr std::uint64_t kMaxNetBytes = 2ull << 30;
+  require_input_size(path, kMaxNetBytes, "SUMO net");
   pugi::xml_document doc;
   pugi::xml_parse_result res = doc.load_file(path.c_str(), pugi::parse_default, pugi::encoding_utf8);
   if (!res)

@@ -694,7 +694,9 @@ void write_probability_tif(const fs::path& path, const float* planes, int bands,
     throw_gdal_error<OutputError>(name + ": cannot set the geotransform");
   if (!geo.crs.empty()) {
     OGRSpatialReference srs;
-    if (srs.SetFromUserInput(geo.crs.c_str()) != OGRERR_NONE)
+    if (srs.SetFromUserInput(geo.crs.c_str(),
+                             OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+        OGRERR_NONE)
       throw InputError(name + ": the CRS '" + geo.crs.substr(0, 120) +
                        "' cannot be parsed; give WKT, a PROJ string or EPSG:<code>");
     if (ds->SetSpatialRef(&srs) != CE_None)

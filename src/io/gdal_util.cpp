@@ -47,7 +47,9 @@ void gdal_clear_error() { CPLErrorReset(); }
 std::string crs_to_wkt(const std::string& user_input) {
   install_gdal_error_handler();
   OGRSpatialReference srs;
-  if (srs.SetFromUserInput(user_input.c_str()) != OGRERR_NONE)
+  if (srs.SetFromUserInput(user_input.c_str(),
+                           OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+      OGRERR_NONE)
     throw InputError("CRS '" + user_input.substr(0, 200) +
                      "' cannot be parsed; give WKT, a PROJ string or EPSG:<code>");
   char* wkt = nullptr;
@@ -65,8 +67,12 @@ bool same_crs(const std::string& a, const std::string& b) {
   if (a.empty() || b.empty()) return false;
   install_gdal_error_handler();
   OGRSpatialReference sa, sb;
-  if (sa.SetFromUserInput(a.c_str()) != OGRERR_NONE) return false;
-  if (sb.SetFromUserInput(b.c_str()) != OGRERR_NONE) return false;
+  if (sa.SetFromUserInput(a.c_str(), OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+      OGRERR_NONE)
+    return false;
+  if (sb.SetFromUserInput(b.c_str(), OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+      OGRERR_NONE)
+    return false;
   return sa.IsSame(&sb);
 }
 
@@ -74,7 +80,9 @@ bool crs_is_geographic(const std::string& crs) {
   if (crs.empty()) return false;
   install_gdal_error_handler();
   OGRSpatialReference s;
-  if (s.SetFromUserInput(crs.c_str()) != OGRERR_NONE) return false;
+  if (s.SetFromUserInput(crs.c_str(), OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+      OGRERR_NONE)
+    return false;
   return s.IsGeographic();
 }
 

@@ -153,9 +153,13 @@ std::unique_ptr<OGRCoordinateTransformation> transform(const std::string& from,
                                                        const std::string& to,
                                                        const std::string& name) {
   OGRSpatialReference a, b;
-  if (a.SetFromUserInput(from.c_str()) != OGRERR_NONE)
-    throw InputError(name + ": its CRS '" + from.substr(0, 80) + "' cannot be parsed");
-  if (b.SetFromUserInput(to.c_str()) != OGRERR_NONE)
+  if (a.SetFromUserInput(from.c_str(),
+                         OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) != OGRERR_NONE)
+    throw InputError(name + ": its CRS '" + from.substr(0, 80) +
+                     "' cannot be parsed; give an EPSG code, urn:ogc:def:crs, WKT or a PROJ "
+                     "string (file names and URLs are not read)");
+  if (b.SetFromUserInput(to.c_str(), OGRSpatialReference::SET_FROM_USER_INPUT_LIMITATIONS_get()) !=
+      OGRERR_NONE)
     throw InputError(name + ": the map's CRS cannot be parsed");
   a.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);  // x = longitude
   b.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
@@ -181,6 +185,9 @@ bool map_is_metric_far_from_origin(const GeoReference& geo) {
 
 Route read_route(const fs::path& path, const GeoReference& geo) {
   require_input_file(path, "route file");
+  // A 10^4 km track every metre is ~300 MB of GeoJSON; beyond that it is not a route.
+  constexpr std::uint64_t kMaxRouteBytes = 256ull << 20;
+  require_input_size(path, kMaxRouteBytes, "route file");
   const std::string name = path.string();
   std::string ext = path.extension().string();
   for (auto& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));

@@ -66,4 +66,8 @@ TEST(ProceduralRoute, ParseLength) {
   EXPECT_DOUBLE_EQ(parse_length("800"), 800.0);
   for (const char* bad : {"0", "-5km", "km", "", "3 miles", "5km extra", "nan"})
     EXPECT_THROW(parse_length(bad), InputError) << bad;
+  // Issue 7: a bound, so a typo like 1000000km fails at once instead of after hours.
+  EXPECT_DOUBLE_EQ(parse_length("10000km"), kMaxRouteLength);
+  for (const char* huge : {"10001km", "1000000km", "1e300m", "inf"})
+    EXPECT_THROW(parse_length(huge), InputError) << huge;
 }

@@ -1,4 +1,5 @@
 // Reading routes: GeoJSON in the map CRS or lon/lat, GPX, and the errors named in issue 4.
+#include "mapprior/io/gdal_util.h"
 #include "mapprior/io/route_io.h"
 
 #include <fstream>
@@ -118,4 +119,37 @@ TEST(RouteIo, FractionInside) {
   EXPECT_NEAR(route_fraction_inside(Route({{10, 50}, {90, 50}}), m), 1.0, 1e-9);
   EXPECT_NEAR(route_fraction_inside(Route({{500, 50}, {600, 50}}), m), 0.0, 1e-9);
   EXPECT_NEAR(route_fraction_inside(Route({{50, 50}, {150, 50}}), m), 0.5, 0.02);
+}
+
+// Issue 7: a GeoJSON's CRS name goes to GDAL with file and network access off. Before, a name
+// that was a path made GDAL read that file as the CRS definition.
+TEST(RouteIo, CrsNameIsNeverAFileOrUrl) {
+  TempDir tmp;
+  write(tmp / "crs.txt", crs_to_wkt("EPSG:25833"));  // a definition GDAL would accept
+  auto route_with_crs = [&](const std::string& name) {
+    write(tmp / "r.geojson", R"({"type":"LineString","crs":{"type":"name","properties":{"name":")" +
+                                 name +
+                                 R"("}},"coordinates":[[390010,5820500],[390110,5820500]]})");
+    return tmp / "r.geojson";
+  };
+  for (const std::string& name :
+       {(tmp / "crs.txt").string(), std::string("http://127.0.0.1:9/crs.wkt")}) {
+    const std::string msg = what([&] { read_route(route_with_crs(name), utm()); });
+    EXPECT_NE(msg.find("r.geojson: its CRS"), std::string::npos) << name << ": " << msg;
+    EXPECT_NE(msg.find("cannot be parsed"), std::string::npos) << msg;
+  }
+  // The forms a GeoJSON uses still work.
+  for (const char* ok : {"EPSG:25833", "urn:ogc:def:crs:EPSG::25833"}) {
+    Route r = read_route(route_with_crs(ok), utm());
+    EXPECT_TRUE(r.points()[0].isApprox(Vec2(10, 500))) << ok;
+  }
+}
+
+TEST(RouteIo, RouteFileOverTheSizeLimit) {
+  TempDir tmp;
+  write(tmp / "big.geojson", "{");
+  fs::resize_file(tmp / "big.geojson", 300ull << 20);  // sparse
+  const std::string msg = what([&] { read_route(tmp / "big.geojson", utm()); });
+  EXPECT_NE(msg.find("big.geojson: route file is 314.6 MB, more than the limit"), std::string::npos)
+      << msg;
 }

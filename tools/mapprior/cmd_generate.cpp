@@ -11,7 +11,9 @@
 
 #include "commands.h"
 #include "mapprior/core/atomic_file.h"
+#include "mapprior/core/classes.h"
 #include "mapprior/core/error.h"
+#include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
 #include "mapprior/core/procedural_route.h"
 #include "mapprior/core/threads.h"
@@ -73,6 +75,31 @@ GeoReference geo_from_origin(const std::string& origin) {
 }
 
 #ifdef MAPPRIOR_HAVE_MODEL
+// Before any model is loaded: the map raster must fit in memory (the decoder's bound, here from
+// the route's bounding box) and its exports on the disk.
+void check_generate_resources(const Route& route, double width, const fs::path& out,
+                              const ExportOptions& eo) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const auto& p : route.points()) {
+    x0 = std::min(x0, p.x());
+    y0 = std::min(y0, p.y());
+    x1 = std::max(x1, p.x());
+    y1 = std::max(y1, p.y());
+  }
+  const double pad = std::max(0.0, width) / 2 + 16.0;  // the strip and two 8 m tokens
+  const double res = kMetersPerPixel;
+  const double w_px = (x1 - x0 + 2 * pad) / res, h_px = (y1 - y0 + 2 * pad) / res;
+  if (!(w_px * h_px <= 2e9 / kNumClasses))
+    throw InputError("the route's bounding box (about " + std::to_string(static_cast<long>(w_px)) +
+                     " x " + std::to_string(static_cast<long>(h_px)) +
+                     " px) is too large for one raster (2 GB); use a shorter or straighter route "
+                     "or a smaller --width");
+  const double mapped_px = route.length() / res * std::max(0.0, width) / res;
+  char what[64];
+  std::snprintf(what, sizeof what, "the outputs of a %.1f km map", route.length() / 1000);
+  require_free_space(out, estimate_export_bytes(mapped_px, true, eo), what);
+}
+
 void require_model(const std::string& path, const char* what, const char* train) {
   if (!fs::exists(path))
     throw ModelError(path + ": the " + std::string(what) + " weights do not exist; train them with `" +
@@ -125,6 +152,12 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     }
     route_kind = "file";
   }
+  if (route.length() > kMaxRouteLength)
+    throw InputError(
+        a.route + ": the route is " + std::to_string(static_cast<long>(route.length() / 1000)) +
+        " km, more than the limit of " + std::to_string(static_cast<long>(kMaxRouteLength / 1000)) +
+        " km; cut it with --length or generate it in pieces");
+  check_generate_resources(route, a.frontier.width, a.out, eo);
   timings["route_s"] = since(t);
 
   t = Clock::now();
@@ -171,7 +204,19 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     }
   }
   timings["load_s"] = since(t);
+  const bool out_existed = fs::exists(a.out);
   ensure_writable_dir(a.out);
+  // A failed or interrupted run leaves no --out directory it made (export_map cleans its own).
+  struct RemoveIfEmpty {
+    fs::path dir;
+    bool armed;
+    ~RemoveIfEmpty() {
+      std::error_code ec;
+      if (armed) fs::remove(dir, ec);  // only succeeds when empty
+    }
+  } cleanup{a.out, !out_existed};
+  // The first Ctrl-C stops sampling, decoding or export at the next window, tile or format.
+  InterruptGuard guard;
   torch::set_num_threads(thread_count());
 
   t = Clock::now();
@@ -244,6 +289,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      {"total", km / std::max(1e-9, timings["total_s"].get<double>())}};
   run["exports"] = rep.to_json();
   write_file_atomic(fs::path(a.out) / "run.json", run.dump(2) + "\n");
+  cleanup.armed = false;
   if (frontier.follow_route)
     log::info() << "route centre line on drivable area: "
                 << 100.0 * run["map"]["route_on_drivable"].get<double>() << "%";

@@ -32,8 +32,12 @@ Route straight_route(double length);
 // max_heading_deviation of east. Throws InputError unless length > 0.
 Route curvy_route(double length, const CurvyRouteOptions& options = {});
 
+// The longest route generate takes, in metres: beyond it even a narrow strip's raster would not
+// fit in memory (and a curvy route's vertices alone would take gigabytes).
+constexpr double kMaxRouteLength = 10'000'000.0;
+
 // Parses a length with an optional unit: "30km", "500m", "1.5 km", "800" (metres).
-// Throws InputError for anything else or a value <= 0.
+// Throws InputError for anything else, a value <= 0 or one over kMaxRouteLength.
 double parse_length(const std::string& text);
 
 }  // namespace mapprior
