@@ -20,13 +20,18 @@ struct CliRun {
   std::string err;  // stderr
 };
 
-inline CliRun run_cli(const std::string& args, const TempDir& tmp) {
-  std::string cmd = cli() + " " + args + " > " + (tmp / "stdout").string() + " 2> " +
-                    (tmp / "stderr").string() + " < /dev/null";
+// The same, with stdout and stderr captured in dir/stdout and dir/stderr.
+inline CliRun run_cli_in(const std::string& args, const std::filesystem::path& dir) {
+  std::string cmd = cli() + " " + args + " > " + (dir / "stdout").string() + " 2> " +
+                    (dir / "stderr").string() + " < /dev/null";
   int st = std::system(cmd.c_str());
-  std::ifstream o(tmp / "stdout"), e(tmp / "stderr");
+  std::ifstream o(dir / "stdout"), e(dir / "stderr");
   return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, std::string(std::istreambuf_iterator<char>(o), {}),
           std::string(std::istreambuf_iterator<char>(e), {})};
+}
+
+inline CliRun run_cli(const std::string& args, const TempDir& tmp) {
+  return run_cli_in(args, tmp.path);
 }
 
 // Entries in a directory (0 when it does not exist).
