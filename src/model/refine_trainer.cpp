@@ -418,9 +418,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     root.write("wall_seconds", torch::tensor(st.wall_seconds, torch::kDouble));
     root.write("rng", gen.get_state());
     root.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
-    AtomicFile f(ckpt_path);
-    root.save_to(f.temp_path().string());
-    f.commit();
+    save_training_checkpoint(root, ckpt_path);  // checked writes: a full disk is an error
     save_sampler(model, weights_path, mode_name, card());
     log::debug() << "checkpoint (" << why << ") at step " << st.step;
   };

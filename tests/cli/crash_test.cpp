@@ -1,7 +1,7 @@
 // ctest-label: slow
-// Crash safety (issue 7): SIGKILL and SIGINT during train prior, train sampler, generate and
-// export leave the last good checkpoint and no half-written output, and --resume continues from
-// the saved step. Tiny models on 32 px windows; each process is killed as soon as it has written
+// Crash safety (issue 7): SIGKILL and SIGINT during train prior, train sampler (uncond and
+// refine), generate and export leave the last good checkpoint and no half-written output, and
+// --resume continues from the saved step. Tiny models on 32 px windows; each process is killed as soon as it has written
 // what the case needs (a checkpoint, a staging directory), so nothing waits on a clock.
 // With MAPPRIOR_CRASH_TABLE=FILE the measured results are written as the table of
 // docs/reliability.md.
@@ -203,8 +203,9 @@ struct Models {
     if (what == "prior")
       return "train prior --config " + (dir / "prior.json").string() + data +
              " --batch-size 2 --val-batch 2 --eval-every 1000000";
-    return "train sampler --prior " + prior().string() + " --config " +
-           (dir / "sampler.json").string() + data + " --batch-size 2 --val-batch 8 --eval-every 1000000";
+    return std::string("train sampler ") + (what == "refine" ? "--mode refine --preset lidar --output-loss-windows 2 " : "") +
+           "--prior " + prior().string() + " --config " + (dir / "sampler.json").string() + data +
+           " --batch-size 2 --val-batch 8 --eval-every 1000000";
   }
 };
 
@@ -266,7 +267,7 @@ void kill_and_resume(const std::string& what, int sig) {
   ASSERT_EQ(info.code, 0) << info.err;
   EXPECT_NE(info.out.find("\"step\": " + std::to_string(saved + 2)), std::string::npos) << info.out;
 
-  table() << "| train " << what << " | " << (sig == SIGKILL ? "SIGKILL" : "SIGINT")
+  table() << "| train " << (what == "refine" ? "sampler --mode refine" : what) << " | " << (sig == SIGKILL ? "SIGKILL" : "SIGINT")
           << " | after the 2nd checkpoint (every 0.12 s), metrics.jsonl at step "
           << (logged < 0 ? std::string("< 10") : std::to_string(logged))
           << " | " << code << " | " << join(kept) << "; checkpoint at step " << saved << " | "
@@ -281,6 +282,8 @@ TEST(Crash, TrainPriorSigkillKeepsTheLastCheckpoint) { kill_and_resume("prior", 
 TEST(Crash, TrainPriorSigintSavesAndResumes) { kill_and_resume("prior", SIGINT); }
 TEST(Crash, TrainSamplerSigkillKeepsTheLastCheckpoint) { kill_and_resume("sampler", SIGKILL); }
 TEST(Crash, TrainSamplerSigintSavesAndResumes) { kill_and_resume("sampler", SIGINT); }
+TEST(Crash, TrainRefineSigkillKeepsTheLastCheckpoint) { kill_and_resume("refine", SIGKILL); }
+TEST(Crash, TrainRefineSigintSavesAndResumes) { kill_and_resume("refine", SIGINT); }
 
 TEST(Crash, GenerateKilledOrInterruptedLeavesNoOutput) {
   ASSERT_EQ(models().error, "");

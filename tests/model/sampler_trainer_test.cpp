@@ -9,6 +9,7 @@
 #include "mapprior/core/interrupt.h"
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
+#include "mapprior/model/refine.h"
 #include "mapprior/model/sampler_trainer.h"
 #include "mapprior/model/transformer.h"
 #include "mapprior_test/test_paths.h"
@@ -161,4 +162,41 @@ TEST(SamplerTrainer, InterruptSavesAndBadOptionsAreClear) {
   bad.config = s.dir / "wrong.json";
   EXPECT_THROW(train_sampler(bad), InputError);
   EXPECT_FALSE(fs::exists(s.dir / "bad" / "checkpoint.pt"));
+}
+
+TEST(SamplerTrainer, RefineModeTrainsResumesAndExports) {
+  TinyRun s;
+  auto o = s.options("refine");
+  o.mode = "refine";
+  o.steps = 20;
+  SamplerTrainResult r = train_sampler(o);
+  EXPECT_EQ(r.step, 20);
+  EXPECT_LT(r.last_loss, r.first_loss) << r.first_loss << " -> " << r.last_loss;
+  EXPECT_TRUE(fs::exists(o.out / "refine-cache.bin"));  // simulated y' and codes, once per run
+  std::string mode;
+  TokenTransformer back = load_sampler(o.out / "sampler.safetensors", &mode);
+  EXPECT_NE(mode.find("refine"), std::string::npos) << mode;
+  EXPECT_EQ(back->config().cond_length, back->config().z_length());  // c = E(y'), one per cell
+  EXPECT_EQ(back->config().feature_channels, kRefineFeatureChannels);
+  EXPECT_FALSE(back->config().one_step);
+  // Resume continues at the saved step and runs only the remaining ones.
+  o.steps = 25;
+  o.resume = true;
+  SamplerTrainResult rr = train_sampler(o);
+  EXPECT_EQ(rr.step, 25);
+  EXPECT_EQ(rr.samples, 5 * 8);
+  auto card = nlohmann::json::parse(read_safetensors_metadata(o.out / "sampler.safetensors").at(kCardKey));
+  EXPECT_EQ(card["step"], 25);
+  // The one-step variant without features (an ablation) is a refine model the Refiner accepts.
+  auto q = s.options("one");
+  q.mode = "refine";
+  q.one_step = true;
+  q.features = false;
+  q.steps = 3;
+  EXPECT_EQ(train_sampler(q).step, 3);
+  TokenTransformer one = load_sampler(q.out / "sampler.safetensors");
+  EXPECT_TRUE(one->config().one_step);
+  EXPECT_EQ(one->config().feature_channels, 0);
+  Refiner refiner(load_prior(s.prior), one);
+  EXPECT_TRUE(refiner.one_step());
 }
