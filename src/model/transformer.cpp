@@ -23,7 +23,8 @@ const bool kGemv = [] {
 
 torch::Tensor apply_linear(torch::nn::Linear& lin, const torch::Tensor& x) {
   const auto in = x.size(-1);
-  if (!kGemv || x.numel() != in || x.requires_grad() || lin->weight.requires_grad() && torch::GradMode::is_enabled())
+  if (!kGemv || x.numel() != in || x.requires_grad() ||
+      (lin->weight.requires_grad() && torch::GradMode::is_enabled()))
     return lin(x);
   auto sizes = x.sizes().vec();
   sizes.back() = lin->weight.size(0);

@@ -1,6 +1,7 @@
 // Benchmark of refine on 192 x 192 frames (issue 6's speed targets): frames per second of the
-// one-step model and of the autoregressive model with K samples, and of their stages (condition
-// encoding, transformer, decoding), in the same run. The input is the lidar perception of a
+// one-step model, of the autoregressive model with K samples, and of the autoregressive model
+// guided by the one-step one (what `refine` runs by default), and of their stages (condition
+// encoding, decoding), in the same run. The input is the lidar perception of a
 // synthetic crossroads, so the numbers do not depend on a dataset. LibTorch + model only.
 //
 //   mapprior_bench_refine --prior assets/models/prior.safetensors
@@ -84,9 +85,12 @@ int main(int argc, char** argv) {
     for (int f = 0; f < frames; ++f) prior->decode_indices(idx);
     out["decode_ms_per_window"] = since(t0) / frames * 1000;
   }
-  for (const auto& [name, path] : {std::pair<std::string, std::string>{"one_step", one_path}, {"autoregressive", ar_path}}) {
+  const std::string guided = !ar_path.empty() && !one_path.empty() ? ar_path : std::string();
+  for (const auto& [name, path] : {std::pair<std::string, std::string>{"one_step", one_path},
+                                   {"autoregressive", ar_path}, {"guided", guided}}) {
     if (path.empty()) continue;
-    Refiner r(load_prior(prior_path), load_sampler(path));
+    Refiner r(prior, load_sampler(path));
+    if (name == "guided") r.set_guide(load_sampler(one_path));
     RefineOptions ro;
     ro.samples = samples;
     r.refine(x, range, ro);  // warm-up
@@ -107,7 +111,7 @@ int main(int argc, char** argv) {
     std::cout << "refine on " << S << " x " << S << " frames, " << threads << " threads, " << frames << " frames\n";
     std::cout << "  encode (condition) " << out["encode_ms"].get<double>() << " ms, decode "
               << out["decode_ms_per_window"].get<double>() << " ms per window\n";
-    for (const char* k : {"one_step", "autoregressive"})
+    for (const char* k : {"one_step", "autoregressive", "guided"})
       if (out.contains(k))
         std::cout << "  " << k << " (K = " << out[k]["samples"] << "): " << out[k]["fps"].get<double>()
                   << " FPS\n";
