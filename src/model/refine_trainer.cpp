@@ -249,6 +249,8 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     ds->require(pc.in_channels, pc.image_size, "the prior " + opt.prior.string(),
                 "build the dataset with the prior's window size or pass the prior trained on it");
   ensure_writable_dir(opt.out);
+  if (const int n = remove_stale_temporaries(opt.out))
+    log::info() << opt.out.string() << ": removed " << n << " temporaries of an earlier killed run";
   const PerceptionParams pp = PerceptionParams::preset(opt.preset);
 
   // Config: the checkpoint's when resuming, else --config / defaults, made a refine model.
