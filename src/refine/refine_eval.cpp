@@ -49,7 +49,7 @@ std::vector<std::uint8_t> binarise(const float* p, std::size_t plane, int classe
 }
 
 // One figure row: y', ground truth, three samples, uncertainty (largest per-class standard
-// deviation, black to yellow), error of the mean at 0.5 (white: a class wrong; red: drivable
+// deviation, black to yellow), error of the mean at 0.5 (white: a class wrong; magenta: drivable
 // missed; blue: drivable added).
 void figure_row(RgbImage& fig, int row, int S, const float* noisy, const std::uint8_t* gt,
                 const torch::Tensor& samples, const float* mean, const float* var) {
@@ -67,9 +67,9 @@ void figure_row(RgbImage& fig, int row, int S, const float* noisy, const std::ui
     for (int c = 0; c < kNumClasses; ++c) wrong += (mean[c * plane + i] >= 0.5f) != (gt[c * plane + i] != 0);
     std::uint8_t* e = err.rgb.data() + i * 3;
     const bool dm = gt[i] && mean[i] < 0.5f, da = !gt[i] && mean[i] >= 0.5f;
-    e[0] = dm ? 230 : wrong ? 255 : 30;
+    e[0] = dm ? 230 : da ? 40 : wrong ? 255 : 30;
     e[1] = dm || da ? 40 : wrong ? 255 : 30;
-    e[2] = da ? 230 : wrong ? 255 : 30;
+    e[2] = dm || da ? 230 : wrong ? 255 : 30;
   }
   tiles.push_back(uncertainty_image(var, S, S));
   tiles.push_back(err);
