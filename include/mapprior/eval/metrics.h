@@ -24,6 +24,7 @@
 
 #include "mapprior/core/classes.h"
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/skeleton.h"
 
 namespace mapprior {
 
@@ -229,25 +230,6 @@ class AurocAccumulator {
 // ---------------------------------------------------------------------------------------------
 // Layout statistics
 
-// A binary mask (nonzero = on), row-major.
-struct BinaryMask {
-  int width = 0, height = 0;
-  std::vector<std::uint8_t> data;
-  BinaryMask() = default;
-  BinaryMask(int w, int h) : width(w), height(h), data(static_cast<std::size_t>(w) * h, 0) {}
-  std::uint8_t& at(int row, int col) { return data[static_cast<std::size_t>(row) * width + col]; }
-  std::uint8_t at(int row, int col) const {
-    return data[static_cast<std::size_t>(row) * width + col];
-  }
-  std::size_t count() const;
-};
-
-// Zhang-Suen thinning (1984): two sub-iterations until stable; pixels outside the image are 0.
-// Output is 0/1.
-BinaryMask zhang_suen_thin(const BinaryMask& mask);
-// Skeleton length in pixels along pixel centres: 1 per 4-adjacent pair, √2 per diagonal pair
-// whose two shared 4-neighbours are both off (so an L corner is not counted twice).
-double skeleton_length_px(const BinaryMask& skeleton);
 // Branch pixels: skeleton pixels whose 8 neighbours, read around the ring N, NE, E, ..., NW,
 // have >= 3 separate runs of on pixels (>= 3 skeleton neighbours not adjacent to each other in
 // the ring; the 2-px staircases Zhang-Suen leaves on diagonals have 2 runs and do not count).
@@ -255,15 +237,6 @@ double skeleton_length_px(const BinaryMask& skeleton);
 int count_junctions(const BinaryMask& skeleton);
 // Connected components of on pixels with 8-connectivity (cv::connectedComponents).
 int count_components(const BinaryMask& mask);
-// Spur pruning. Take the branch pixels out of the skeleton (as count_junctions finds them): what
-// is left falls apart into 8-connected pieces. A piece that holds an end point of the skeleton (a
-// pixel whose neighbour ring has a single run of on pixels) and touches exactly one junction
-// (cluster of branch pixels) is a spur; it is removed when its length from the end point to the
-// junction (skeleton_length_px of the piece, plus 1 for the step onto the junction) is below
-// max_length_px. One pass: branches that only become spurs once others are gone stay, and so do
-// pieces between two junctions, loops and free-standing lines. Blob-shaped junction areas and
-// ragged road edges thin into such spurs, each adding a false branch point.
-BinaryMask prune_spurs(const BinaryMask& skeleton, double max_length_px);
 // Fills holes: 4-connected regions of off pixels that do not touch the raster border and have
 // at most max_area_px pixels. Pinholes in a road (a sliver between two carriageways that the
 // lane buffers miss, decoder noise) each thin into a loop with two branch points.
