@@ -34,42 +34,43 @@ void RefineOptions::check() const {
   sampling.check();
 }
 
-Refiner::Refiner(VQAutoencoder prior, TokenTransformer sampler)
-    : prior_(std::move(prior)), sampler_(std::move(sampler)) {
-  const auto& pc = prior_->config();
-  const auto& c = sampler_->config();
+void check_refine_model(const TransformerConfig& c, const PriorConfig& pc, const std::string& what,
+                        bool one_step) {
   const int n = pc.latent_size();
   if (c.vocab_size != pc.codebook_size || c.window != n)
-    throw ModelError("refine: the sampler was trained for " + std::to_string(c.vocab_size) +
-                     " codes on a " + std::to_string(c.window) + " grid, the prior has " +
+    throw ModelError(what + " was trained for " + std::to_string(c.vocab_size) + " codes on a " +
+                     std::to_string(c.window) + " grid, the prior has " +
                      std::to_string(pc.codebook_size) + " on " + std::to_string(n) +
                      "; use the prior it was trained with");
   if (c.cond_length != n * n || c.cond_vocab_size != pc.codebook_size)
-    throw ModelError("refine: this sampler takes no condition tokens of the prior (an "
-                     "unconditional or sketch model?); pass a refine model "
-                     "(mapprior train sampler --mode refine)");
+    throw ModelError(what + " takes no condition tokens of the prior (an unconditional model?); "
+                     "pass a model of `mapprior train sampler --mode refine`");
   if (c.feature_channels != 0 && c.feature_channels != kRefineFeatureChannels)
-    throw ModelError("refine: the sampler expects " + std::to_string(c.feature_channels) +
+    throw ModelError(what + " expects " + std::to_string(c.feature_channels) +
                      " feature channels, refine makes " + std::to_string(kRefineFeatureChannels));
+  if (one_step && !c.one_step)
+    throw ModelError(what + " must be a one-step model (train sampler --mode refine --one-step)");
+}
+
+torch::Tensor one_step_log_probs(TokenTransformer& model, VQAutoencoder& prior,
+                                 const torch::Tensor& prob, const torch::Tensor& range) {
+  c10::InferenceMode inference;
+  const int n = prior->config().latent_size();
+  auto cond = prior->encode((prob >= 0.5).to(torch::kFloat)).flatten(1);  // [B, N]
+  torch::Tensor feats;
+  if (model->config().feature_channels > 0) feats = refine_features(prob, range, n);
+  return torch::log_softmax(model->forward_one_step(cond, feats), -1);
+}
+
+Refiner::Refiner(VQAutoencoder prior, TokenTransformer sampler)
+    : prior_(std::move(prior)), sampler_(std::move(sampler)) {
+  check_refine_model(sampler_->config(), prior_->config(), "refine: the sampler", false);
   prior_->eval();
   sampler_->eval();
 }
 
 void Refiner::set_guide(TokenTransformer guide) {
-  const auto& g = guide->config();
-  const auto& c = sampler_->config();
-  if (!g.one_step)
-    throw ModelError("refine: the guide must be a one-step refine model (train sampler --mode "
-                     "refine --one-step)");
-  if (g.vocab_size != c.vocab_size || g.window != c.window || g.cond_length != c.cond_length ||
-      g.cond_vocab_size != c.cond_vocab_size)
-    throw ModelError("refine: the guide was trained for another prior (" +
-                     std::to_string(g.vocab_size) + " codes on a " + std::to_string(g.window) +
-                     " grid, the sampler " + std::to_string(c.vocab_size) + " on " +
-                     std::to_string(c.window) + ")");
-  if (g.feature_channels != 0 && g.feature_channels != kRefineFeatureChannels)
-    throw ModelError("refine: the guide expects " + std::to_string(g.feature_channels) +
-                     " feature channels, refine makes " + std::to_string(kRefineFeatureChannels));
+  check_refine_model(guide->config(), prior_->config(), "refine: the guide", true);
   guide_ = std::move(guide);
   guide_->eval();
 }
@@ -102,15 +103,14 @@ RefineOutput Refiner::refine(const torch::Tensor& prob, const torch::Tensor& ran
     for (auto* kv : {&cache.k, &cache.v})
       for (auto& t : *kv) t = t.repeat_interleave(K, 0);
     if (cache.features.defined()) cache.features = cache.features.repeat_interleave(K, 0);
-    torch::Tensor guide_logp;  // [B * K, N, V]
+    torch::Tensor guide_logp;  // [B, N, V]; each step copies its cell to the K samples
     if (guided() && opt.guide_weight > 0) {
       auto gf = guide_->config().feature_channels > 0 ? all_feats : torch::Tensor();
-      guide_logp = (torch::log_softmax(guide_->forward_one_step(cond, gf), -1) * opt.guide_weight)
-                       .repeat_interleave(K, 0);
+      guide_logp = torch::log_softmax(guide_->forward_one_step(cond, gf), -1) * opt.guide_weight;
     }
     codes = torch::empty({B * K, N}, torch::kLong);
     for (long t = 0; t < N; ++t) {
-      if (guide_logp.defined()) logits = logits + guide_logp.select(1, t);
+      if (guide_logp.defined()) logits = logits + guide_logp.select(1, t).repeat_interleave(K, 0);
       auto z = sample_logits(logits, opt.sampling, gen);
       codes.select(1, t).copy_(z);
       if (t + 1 < N) logits = sampler_->step(cache, z, t);

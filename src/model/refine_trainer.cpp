@@ -21,6 +21,7 @@
 #include "mapprior/core/log.h"
 #include "mapprior/core/perception.h"
 #include "mapprior/core/progress.h"
+#include "mapprior/core/sketch.h"
 #include "mapprior/core/threads.h"
 #include "mapprior/core/version.h"
 #include "mapprior/core/window_dataset.h"
@@ -59,7 +60,7 @@ struct RefineSet {
     gt.assign(count * tokens, 0);
     cond.assign(count * tokens, 0);
     feat.assign(count * pooled, 0);
-    Progress bar("simulating " + pp.name + " perception of " + what, static_cast<std::uint64_t>(count),
+    Progress bar((pp.name == kSketchPreset ? "sketching " : "simulating " + pp.name + " perception of ") + what, static_cast<std::uint64_t>(count),
                  "windows");
     const long chunk = 32;
     std::vector<std::uint8_t> bytes(static_cast<std::size_t>(C * S * S));
@@ -75,9 +76,15 @@ struct RefineSet {
         for (int64_t i = b0; i < b1; ++i) {
           const float* src = x[i].data_ptr<float>();
           for (std::size_t k = 0; k < g.size(); ++k) g[k] = src[k] > 0.5f ? 1 : 0;
-          Perception p = simulate_perception(g.data(), static_cast<int>(S), static_cast<int>(S), pp,
-                                             perception_seed(seed, static_cast<std::uint64_t>(w0 + i), val));
-          std::copy(p.prob.begin(), p.prob.end(), y[i].data_ptr<float>());
+          const std::uint64_t s = perception_seed(seed, static_cast<std::uint64_t>(w0 + i), val);
+          if (pp.name == kSketchPreset) {
+            const std::vector<float> p = simulate_sketch(g.data(), static_cast<int>(S), static_cast<int>(S),
+                                                         SketchParams{}, s);
+            std::copy(p.begin(), p.end(), y[i].data_ptr<float>());
+          } else {
+            Perception p = simulate_perception(g.data(), static_cast<int>(S), static_cast<int>(S), pp, s);
+            std::copy(p.prob.begin(), p.prob.end(), y[i].data_ptr<float>());
+          }
         }
       });
       auto zg = prior->encode(x).flatten(1);
@@ -251,7 +258,10 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
   ensure_writable_dir(opt.out);
   if (const int n = remove_stale_temporaries(opt.out))
     log::info() << opt.out.string() << ": removed " << n << " temporaries of an earlier killed run";
-  const PerceptionParams pp = PerceptionParams::preset(opt.preset);
+  // The sketch "preset" draws centre-line corridors instead of simulating a sensor.
+  PerceptionParams pp;
+  if (opt.preset == kSketchPreset) pp.name = kSketchPreset;
+  else pp = PerceptionParams::preset(opt.preset);
 
   // Config: the checkpoint's when resuming, else --config / defaults, made a refine model.
   TransformerConfig cfg;
@@ -346,8 +356,11 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     WindowDataset vds(vtmp);
     va.build(vds, nval, prior, pp, opt.seed, true, "the validation batch");
   }
+  // A sketch has no ego: its range plane is 0 (refine_features of a sketch, as generate makes).
   const auto range_pooled =
-      torch::adaptive_avg_pool2d(refine_range(pc.image_size, 0, 0, pc.image_size / 2.0, pc.image_size / 2.0), {n, n});
+      pp.name == kSketchPreset
+          ? torch::zeros({1, 1, n, n})
+          : torch::adaptive_avg_pool2d(refine_range(pc.image_size, 0, 0, pc.image_size / 2.0, pc.image_size / 2.0), {n, n});
 
   auto logits_of = [&](const torch::Tensor& z, const torch::Tensor& c, const torch::Tensor& f) {
     if (cfg.one_step) return model->forward_one_step(c, cfg.feature_channels ? f : torch::Tensor());
@@ -453,7 +466,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     auto loss = ce;
     double out_l = 0;
     if (opt.output_loss > 0) {
-      const long w = opt.output_loss_windows;
+      const long w = std::min<long>(opt.output_loss_windows, B);
       auto soft = torch::nn::functional::gumbel_softmax(
           logits.slice(0, 0, w), torch::nn::functional::GumbelSoftmaxFuncOptions().tau(1).hard(true).dim(-1));
       auto zq = torch::matmul(soft, codebook).view({w, n, n, -1}).permute({0, 3, 1, 2});

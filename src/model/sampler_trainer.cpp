@@ -30,13 +30,13 @@ namespace mapprior {
 void SamplerTrainOptions::check() const {
   auto fail = [](const std::string& m) { throw InputError(m); };
   if (mode != "uncond" && mode != "refine")
-    fail("--mode " + mode + ": use uncond or refine (sketch guidance is not built)");
+    fail("--mode " + mode + ": use uncond or refine (refine --preset sketch trains the sketch model)");
   if (mode == "refine") {
-    if (preset != "camera" && preset != "lidar" && preset != "fused")
-      fail("--preset " + preset + ": use camera, lidar or fused");
+    if (preset != "camera" && preset != "lidar" && preset != "fused" && preset != "sketch")
+      fail("--preset " + preset + ": use camera, lidar, fused or sketch");
     if (!(output_loss >= 0)) fail("--output-loss must be >= 0 (0 turns it off)");
-    if (output_loss_windows < 1 || output_loss_windows > batch_size)
-      fail("--output-loss-windows must be in 1..--batch-size");
+    if (output_loss_windows < 1)
+      fail("--output-loss-windows must be >= 1 (at most --batch-size are used)");
     if (max_windows < 0) fail("--max-windows must be >= 0");
   }
   if (prior.empty()) fail("--prior: give the frozen prior's .safetensors (mapprior train prior)");

@@ -52,8 +52,10 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
   cmd->add_flag("--pixel-augment", o->pixel_augment,
                 "Also flip/rotate windows in pixel space before encoding (8x more encodings)");
   auto init = std::make_shared<std::string>();
-  cmd->add_option("--preset", o->preset, "refine: perception preset that makes y' (camera, lidar, fused)")
-      ->check(CLI::IsMember({"camera", "lidar", "fused"}));
+  cmd->add_option("--preset", o->preset,
+                  "refine: what makes y' of a window: camera, lidar or fused (simulated perception), "
+                  "or sketch (its road centre lines as corridors: generate's sketch model)")
+      ->check(CLI::IsMember({"camera", "lidar", "fused", "sketch"}));
   cmd->add_flag("--one-step", o->one_step, "refine: the one-step variant (all tokens in one pass)");
   cmd->add_flag("!--no-features", o->features, "refine: no features x (the ablation)");
   cmd->add_option("--output-loss", o->output_loss,

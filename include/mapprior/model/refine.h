@@ -18,6 +18,7 @@
 // cell from one pass and gives one sample.
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include <torch/torch.h>
@@ -41,6 +42,17 @@ torch::Tensor refine_features(const torch::Tensor& prob, const torch::Tensor& ra
 // ego is at pixel (ego_col, ego_row) (pixel units, 0.5 m/px).
 torch::Tensor refine_range(int size, double col0, double row0, double ego_col, double ego_row,
                            double resolution = 0.5);
+
+// Throws ModelError, starting with `what`, unless the config is a refine model of this prior: its
+// vocabulary and grid, the prior's codes as condition tokens, 0 or kRefineFeatureChannels
+// feature channels, and (when `one_step`) the one-step variant.
+void check_refine_model(const TransformerConfig& model, const PriorConfig& prior,
+                        const std::string& what, bool one_step);
+
+// log p(z_i | c, x) of a one-step refine model for windows prob [B, 6, S, S] (range [B, 1, S, S],
+// read only when the model uses features): [B, N, V]. c = the prior's codes of prob >= 0.5.
+torch::Tensor one_step_log_probs(TokenTransformer& model, VQAutoencoder& prior,
+                                 const torch::Tensor& prob, const torch::Tensor& range);
 
 struct RefineOptions {
   int samples = 15;            // K, per window (the one-step model always gives 1)

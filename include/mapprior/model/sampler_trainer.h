@@ -44,11 +44,15 @@ struct SamplerTrainOptions {
   bool pixel_augment = false;
 
   // --mode refine (refine.h): T(z', x) trained on simulated perception of the train windows.
-  std::string preset = "lidar";  // perception preset (core/perception.h) that makes y'
+  // Perception preset (core/perception.h) that makes y' of each train window, or "sketch":
+  // y' is the window's road centre lines drawn as corridors (core/sketch.h), for the sketch
+  // model that `generate` follows a route with (features are then y' pooled, range 0).
+  std::string preset = "lidar";
   bool one_step = false;         // the one-step variant (all tokens from one pass)
   bool features = true;          // the features x (false: the no-features ablation)
   double output_loss = 1.0;      // lambda_out of L_out through the frozen decoder (0: ablation off)
-  int output_loss_windows = 4;   // sequences of each batch that L_out decodes (the CPU cost)
+  int output_loss_windows = 4;   // sequences of each batch that L_out decodes (the CPU cost;
+                                 // at most the batch)
   fs::path init;                 // an unconditional sampler to start from (shared shapes copied)
   long max_windows = 0;          // train windows simulated and encoded up front; 0 = all
 
