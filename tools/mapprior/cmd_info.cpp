@@ -41,12 +41,12 @@ void register_info(CLI::App& app, Registry& reg) {
                              << "  parameters  " << params << "\n"
                              << "config\n";
                    for (auto it = card["config"].begin(); it != card["config"].end(); ++it)
-                     std::cout << "  " << std::left << std::setw(18) << it.key() << it.value().dump()
+                     std::cout << "  " << std::left << std::setw(18) << it.key() + " " << it.value().dump()
                                << "\n";
                    std::cout << "model card\n";
                    if (card["card"].is_object()) {
                      for (auto it = card["card"].begin(); it != card["card"].end(); ++it)
-                       std::cout << "  " << std::left << std::setw(18) << it.key()
+                       std::cout << "  " << std::left << std::setw(18) << it.key() + " "
                                  << (it.value().is_string() ? it.value().get<std::string>()
                                                             : it.value().dump())
                                  << "\n";
