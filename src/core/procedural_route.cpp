@@ -98,3 +98,33 @@ double parse_length(const std::string& text) {
 }
 
 }  // namespace mapprior
+
+namespace mapprior {
+
+std::vector<Polyline> side_streets(const Route& route, double spacing, double length,
+                                   std::uint64_t seed) {
+  if (!(spacing > 0)) throw InputError("--side-streets must be > 0 metres (or 0 for none)");
+  if (!(length > 0)) throw InputError("side streets: length must be > 0 metres");
+  std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);  // not the route's own stream
+  auto uniform = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  constexpr double kMaxTurn = 25.0 * 3.14159265358979323846 / 180.0;
+  std::vector<Polyline> out;
+  const double L = route.length();
+  // Gaps: spacing / 3 plus an exponential of mean 2 spacing / 3, so the mean gap is `spacing`.
+  auto gap = [&] { return spacing / 3 - (2 * spacing / 3) * std::log(1 - uniform()); };
+  for (double s = length + gap(); s < L - length; s += gap()) {
+    const Vec2 p = route.point_at(s), t = route.tangent_at(s);
+    const Vec2 left(-t.y(), t.x());
+    const double kind = uniform();
+    for (int side : {1, -1}) {
+      if ((side == 1 && kind >= 2.0 / 3) || (side == -1 && kind < 1.0 / 3)) continue;
+      const double turn = (2 * uniform() - 1) * kMaxTurn;
+      const Vec2 n = side * left;
+      const Vec2 dir = n * std::cos(turn) + t * std::sin(turn);
+      out.push_back({p, p + dir * length});
+    }
+  }
+  return out;
+}
+
+}  // namespace mapprior

@@ -8,7 +8,10 @@
 #include "mapprior/core/error.h"
 #include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
+#include "mapprior/core/procedural_route.h"
 #include "mapprior/core/progress.h"
+#include "mapprior/core/sketch.h"
+#include "mapprior/model/refine.h"
 
 namespace mapprior {
 
@@ -69,6 +72,9 @@ void FrontierOptions::check() const {
   if (width > 2000) throw InputError("--width must be <= 2000 metres");
   sampling.check();
   if (!(guide_strength >= 0)) throw InputError("--guide-strength must be >= 0");
+  if (!(sketch_weight >= 0 && sketch_weight <= 100)) throw InputError("--sketch-weight must be in 0..100");
+  if (!(side_streets == 0 || (side_streets >= 10 && side_streets <= 100000)))
+    throw InputError("--side-streets must be 0 (none) or 10..100000 metres");
   if (sampling_threads < 0) throw InputError("--sampling-threads must be >= 0");
   if (tile < 1 || margin < 0 || tile - 2 * margin < 1)
     throw InputError("decoding tile (" + std::to_string(tile) + ") must exceed twice the margin (" +
@@ -220,6 +226,13 @@ std::vector<long> FrontierSampler::sample_windows(TokenCanvas& canvas,
     return t <= r.last && r.scan[t] == TokenCanvas::kUnknown;
   };
 
+  // The sketch model's log-probabilities of every window cell, weighted: [B, N, V].
+  torch::Tensor sketch_logp;
+  if (guidance && guidance->pieces && guidance->sketch_weight > 0) {
+    std::vector<SketchCache::Key> origins;
+    for (const Row& r : rows) origins.emplace_back(r.job->col0, r.job->row0);
+    sketch_logp = sketch_log_probs(*guidance, origins);
+  }
   KVCache cache;
   std::vector<std::int64_t> orders(B);
   for (long b = 0; b < B; ++b) orders[b] = rows[b].order;
@@ -246,10 +259,11 @@ std::vector<long> FrontierSampler::sample_windows(TokenCanvas& canvas,
       continue;
     }
     // Some row samples position t: every row draws (one uniform each), the rows that know t
-    // keep their code. Rows at a token under a followed route draw from the drivable codes.
+    // keep their code. Route following adds the sketch model's log-probabilities and masks or
+    // reweights the codes under the centre line by their drivable share.
     torch::Tensor guided_logits = logits;
     if (guidance) {
-      for (long b = 0; b < B; ++b) {
+      for (long b = 0; guidance->cells && b < B; ++b) {
         if (!unknown_at(rows[b], t)) continue;
         const std::int64_t cell = rows[b].perm[t];
         auto it = guidance->cells->find({rows[b].job->col0 + cell % n, rows[b].job->row0 + cell / n});
@@ -264,6 +278,15 @@ std::vector<long> FrontierSampler::sample_windows(TokenCanvas& canvas,
           guided_logits[b].masked_fill_(ok.logical_not(), -std::numeric_limits<float>::infinity());
         }
         ++guidance->guided;
+      }
+      if (sketch_logp.defined()) {
+        std::vector<std::int64_t> cell(B);
+        for (long b = 0; b < B; ++b) {
+          cell[b] = rows[b].perm[t];
+          if (unknown_at(rows[b], t)) ++guidance->sketched;
+        }
+        // Rows that know t keep their code whatever is added to their logits.
+        guided_logits = guided_logits + sketch_logp.index({torch::arange(B), torch::tensor(cell)});
       }
     }
     auto drawn = sample_logits(guided_logits, sampling, gen).contiguous();
@@ -290,6 +313,100 @@ std::vector<long> FrontierSampler::sample_windows(TokenCanvas& canvas,
     canvas.set_window(r.job->col0, r.job->row0, n, out);
   }
   return sampled;
+}
+
+void FrontierSampler::set_sketch_model(TokenTransformer model) {
+  check_refine_model(model->config(), prior_->config(), "the sketch model", true);
+  sketch_ = std::move(model);
+  sketch_->eval();
+}
+
+torch::Tensor FrontierSampler::sketch_log_probs(Guidance& g, const std::vector<SketchCache::Key>& origins) {
+  constexpr std::size_t kBatch = 16, kKeep = 64;
+  SketchCache& c = g.sketch;
+  std::vector<SketchCache::Key> todo;
+  auto want = [&](const SketchCache::Key& k) {
+    if (!c.logp.count(k) && std::find(todo.begin(), todo.end(), k) == todo.end()) todo.push_back(k);
+  };
+  for (const auto& k : origins) want(k);
+  if (!todo.empty()) {
+    // Fill the batch with the route windows planned after the first missing one.
+    const std::size_t missing = todo.size();
+    for (std::size_t m = 0; m < missing && todo.size() < kBatch; ++m) {
+      auto it = c.plan_index.find(todo[m]);
+      if (it == c.plan_index.end()) continue;
+      for (std::size_t i = it->second + 1; i < c.planned.size() && todo.size() < kBatch; ++i)
+        want(c.planned[i]);
+    }
+    struct Threads {
+      int before;
+      ~Threads() { torch::set_num_threads(before); }
+    } threads{torch::get_num_threads()};
+    if (c.threads > 0) torch::set_num_threads(c.threads);
+    std::vector<torch::Tensor> sk;
+    for (const auto& [col0, row0] : todo) sk.push_back(route_sketch(*g.pieces, col0, row0));
+    auto prob = torch::cat(sk, 0);
+    auto range = torch::zeros({prob.size(0), 1, prob.size(2), prob.size(3)});
+    auto lp = one_step_log_probs(sketch_, prior_, prob, range) * g.sketch_weight;
+    for (std::size_t i = 0; i < todo.size(); ++i) {
+      c.logp[todo[i]] = lp[static_cast<long>(i)];
+      c.order.push_back(todo[i]);
+    }
+    // Evict the oldest, but never one asked for now.
+    for (std::size_t i = 0; c.order.size() > kKeep && i < c.order.size();) {
+      const auto k = c.order[i];
+      if (std::find(origins.begin(), origins.end(), k) != origins.end()) {
+        ++i;
+        continue;
+      }
+      c.logp.erase(k);
+      c.order.erase(c.order.begin() + static_cast<std::ptrdiff_t>(i));
+    }
+  }
+  std::vector<torch::Tensor> out;
+  for (const auto& k : origins) out.push_back(c.logp.at(k));
+  return torch::stack(out, 0);
+}
+
+FrontierSampler::RoutePieces FrontierSampler::route_pieces(const std::vector<Polyline>& lines) const {
+  const double t = token_size(), piece = t / 2;
+  RoutePieces out;
+  for (const Polyline& p : lines)
+    for (std::size_t i = 0; i + 1 < p.size(); ++i) {
+      const Vec2 a = p[i], d = p[i + 1] - p[i];
+      const int k = std::max(1, static_cast<int>(std::ceil(d.norm() / piece)));
+      for (int j = 0; j < k; ++j) {
+        const Vec2 u = a + d * (static_cast<double>(j) / k), v = a + d * (static_cast<double>(j + 1) / k);
+        const Vec2 m = 0.5 * (u + v);
+        out[{token_col(m.x(), t), token_row(m.y(), t)}].emplace_back(u, v);
+      }
+    }
+  return out;
+}
+
+torch::Tensor FrontierSampler::route_sketch(const RoutePieces& pieces, std::int64_t col0,
+                                            std::int64_t row0) const {
+  const int S = window_ * ppt_;
+  const double res = kMetersPerPixel, radius = SketchParams{}.corridor_m / res;
+  BinaryMask m(S, S);
+  // Pieces are at most half a token long and the corridor narrower than a token, so those
+  // whose midpoint is within one token of the window are all that can reach it.
+  for (std::int64_t row = row0 - 1; row <= row0 + window_; ++row)
+    for (std::int64_t col = col0 - 1; col <= col0 + window_; ++col) {
+      auto it = pieces.find({col, row});
+      if (it == pieces.end()) continue;
+      for (const auto& [a, b] : it->second) {
+        auto px = [&](const Vec2& w) {
+          return Vec2(w.x() / res - static_cast<double>(col0 * ppt_), -w.y() / res - static_cast<double>(row0 * ppt_));
+        };
+        draw_corridor(m, px(a), px(b), radius);
+      }
+    }
+  auto out = torch::zeros({1, kNumClasses, S, S});
+  auto d = out[0][static_cast<int>(LayoutClass::kDrivable)];
+  std::vector<float> f(m.data.begin(), m.data.end());
+  d.copy_(torch::from_blob(f.data(), {S, S}, torch::kFloat));
+  return out;
 }
 
 FrontierSampler::RouteCells FrontierSampler::route_cells(const Route& route) const {
@@ -445,7 +562,8 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
       }
       if (batch.empty()) break;
       const std::vector<long> counts =
-          sample_windows(canvas, batch, opt.sampling, gen, &st.fed, guidance.cells ? &guidance : nullptr);
+          sample_windows(canvas, batch, opt.sampling, gen, &st.fed,
+                         guidance.cells || guidance.pieces ? &guidance : nullptr);
       ++st.passes;
       for (std::size_t k = 0; k < batch.size(); ++k) {
         has[from[k]] = 0;
@@ -458,12 +576,36 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
     }
   };
   RouteCells cells;
+  RoutePieces route_segments;
   if (opt.follow_route) {
-    if (guide_.empty())
-      throw ModelError("route following needs the prior's code statistics (set_route_guide; "
-                       "`mapprior train route-guide` makes them)");
-    cells = route_cells(route);
-    guidance = {&cells, opt.guide_strength, 0};
+    if (guide_.empty() && sketch_.is_empty())
+      throw ModelError("route following needs the sketch model (set_sketch_model) or the prior's "
+                       "code statistics (set_route_guide; `mapprior train route-guide` makes them)");
+    if (!guide_.empty()) {
+      cells = route_cells(route);
+      guidance.cells = &cells;
+      guidance.strength = opt.guide_strength;
+    }
+    if (!sketch_.is_empty() && opt.sketch_weight > 0) {
+      std::vector<Polyline> lines{route.points()};
+      if (opt.side_streets > 0) {
+        auto side = side_streets(route, opt.side_streets, opt.width / 2 + 16, opt.seed);
+        st.side_streets = static_cast<long>(side.size());
+        lines.insert(lines.end(), side.begin(), side.end());
+      }
+      route_segments = route_pieces(lines);
+      guidance.pieces = &route_segments;
+      guidance.sketch_weight = opt.sketch_weight;
+      // The sketch passes are large batched calls: they use the caller's threads, not the
+      // sampling threads.
+      guidance.sketch.threads = threads.before;
+      for (double s : centres) {
+        const WindowJob j = centred(route.point_at(s));
+        const SketchCache::Key k{j.col0, j.row0};
+        if (guidance.sketch.plan_index.emplace(k, guidance.sketch.planned.size()).second)
+          guidance.sketch.planned.push_back(k);
+      }
+    }
   }
   run_lanes(build_lanes(false));
   if (pieces > 1) run_lanes(build_lanes(true));
@@ -471,6 +613,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
   run_lanes({Lane{-1.0, L + 2, centres.size(), 0, true}});
   bar.finish();
   st.guided = guidance.guided;
+  st.sketched = guidance.sketched;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return st;
 }

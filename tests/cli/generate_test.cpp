@@ -65,7 +65,7 @@ void write_prior_config(const fs::path& p, int codes) {
 // Tiny models, trained for one step each, shared by the tests of this file.
 struct Models {
   TempDir dir;
-  fs::path prior, prior32, sampler, guide, guide32;
+  fs::path prior, prior32, sampler, guide, guide32, sketch, sketch32;
   std::string error;
   Models() {
     write_dataset(dir / "ds");
@@ -89,6 +89,16 @@ struct Models {
                 dir);
     if (r.code != 0) error += "train sampler: " + r.err;
     sampler = dir / "s" / "sampler.safetensors";
+    // Sketch models (one-step refine models on centre-line sketches), for each prior.
+    for (auto [p, run] : {std::pair{prior, std::string("sk")}, std::pair{prior32, std::string("sk32")}}) {
+      r = run_cli("train sampler --mode refine --preset sketch --one-step --output-loss 0 --prior " +
+                      p.string() + " --out " + (dir / run).string() + " --config " +
+                      (dir / "sampler.json").string() + common + "--val-batch 2",
+                  dir);
+      if (r.code != 0) error += "train sampler --preset sketch: " + r.err;
+    }
+    sketch = dir / "sk" / "sampler.safetensors";
+    sketch32 = dir / "sk32" / "sampler.safetensors";
     guide = dir / "guide.safetensors";
     guide32 = dir / "guide32.safetensors";
     for (auto [p, g] : {std::pair{prior, guide}, std::pair{prior32, guide32}}) {
@@ -242,7 +252,7 @@ TEST(Generate, FollowRouteUsesTheRouteGuide) {
   ASSERT_EQ(models().error, "");
   TempDir tmp;
   const std::string args = " --length 200m --route straight --seed 3 --step 8 --width 12 "
-                           "--formats geotiff" + model_args();
+                           "--follow-with codes --formats geotiff" + model_args();
   auto a = run_cli("generate" + args + " --route-guide " + models().guide.string() + " --out " +
                        (tmp / "a").string(),
                    tmp);
@@ -278,6 +288,59 @@ TEST(Generate, FollowRouteUsesTheRouteGuide) {
   EXPECT_EQ(other.code, 5) << other.err;
   EXPECT_TRUE(has(other.err, "measured on prior")) << other.err;
   EXPECT_EQ(count_entries(tmp / "o"), 0);
+}
+
+TEST(Generate, FollowRouteWithTheSketchModel) {
+  ASSERT_EQ(models().error, "");
+  TempDir tmp;
+  const std::string args = " --length 400m --route straight --seed 3 --step 8 --width 12 "
+                           "--formats geotiff" + model_args();
+  auto a = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
+                       " --side-streets 60 --out " + (tmp / "a").string(),
+                   tmp);
+  ASSERT_EQ(a.code, 0) << a.err;
+  auto run = nlohmann::json::parse(slurp(tmp / "a" / "run.json"));
+  EXPECT_EQ(run["mode"], "follow-route");
+  EXPECT_EQ(run["sampling"]["follow_with"], "sketch");
+  EXPECT_EQ(run["sampling"]["sketched_tokens"].get<long>(), run["sampling"]["sampled_tokens"].get<long>());
+  EXPECT_EQ(run["sampling"]["guided_tokens"].get<long>(), 0);
+  EXPECT_GT(run["sampling"]["side_streets"].get<long>(), 0);
+  EXPECT_EQ(run["models"]["sketch_model"]["id"].get<std::string>().size(), 16u);
+  EXPECT_TRUE(run["models"]["route_guide"].is_null());
+  // The same seed: the same map; both guides at once also run.
+  auto again = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
+                           " --side-streets 60 --out " + (tmp / "b").string(),
+                       tmp);
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(slurp(tmp / "b" / "map.tif"), slurp(tmp / "a" / "map.tif"));
+  auto both = run_cli("generate" + args + " --follow-with both --sketch-model " +
+                          models().sketch.string() + " --route-guide " + models().guide.string() +
+                          " --out " + (tmp / "both").string(),
+                      tmp);
+  ASSERT_EQ(both.code, 0) << both.err;
+  auto rb = nlohmann::json::parse(slurp(tmp / "both" / "run.json"));
+  EXPECT_GT(rb["sampling"]["guided_tokens"].get<long>(), 0);
+  EXPECT_GT(rb["sampling"]["sketched_tokens"].get<long>(), 0);
+
+  // Wrong models are model errors that name the file, and leave nothing behind.
+  struct Case {
+    std::string what, model, want;
+  };
+  int k = 0;
+  for (const Case& c : {Case{"missing", (tmp / "none.safetensors").string(), "--preset sketch"},
+                        Case{"unconditional sampler", models().sampler.string(), "not the sketch model"},
+                        Case{"other prior", models().sketch32.string(), "trained on prior"}}) {
+    const fs::path out = tmp / ("bad-" + std::to_string(k++));
+    auto r = run_cli("generate" + args + " --sketch-model " + c.model + " --out " + out.string(), tmp);
+    EXPECT_EQ(r.code, 5) << c.what << ": " << r.err;
+    EXPECT_TRUE(has(r.err, c.model) && has(r.err, c.want)) << c.what << ": " << r.err;
+    EXPECT_EQ(count_entries(out), 0) << c.what;
+  }
+  auto bad_weight = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
+                                " --sketch-weight -1 --out " + (tmp / "w").string(),
+                            tmp);
+  EXPECT_NE(bad_weight.code, 0);
+  EXPECT_TRUE(has(bad_weight.err, "--sketch-weight")) << bad_weight.err;
 }
 
 TEST(Generate, InfoReadsSamplersAndRouteGuides) {

@@ -1,4 +1,4 @@
-// Procedural routes: lengths, smoothness bounds, determinism, and length parsing.
+// Procedural routes: lengths, smoothness bounds, determinism, length parsing and side streets.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -70,4 +70,33 @@ TEST(ProceduralRoute, ParseLength) {
   EXPECT_DOUBLE_EQ(parse_length("10000km"), kMaxRouteLength);
   for (const char* huge : {"10001km", "1000000km", "1e300m", "inf"})
     EXPECT_THROW(parse_length(huge), InputError) << huge;
+}
+
+TEST(ProceduralRoute, SideStreetsLeaveTheRouteAtTheMeanSpacing) {
+  Route r = straight_route(20000.0);
+  auto a = side_streets(r, 150.0, 64.0, 3);
+  // About 20 000 / 150 = 133 branch points; a third are crossroads (two streets each).
+  const double streets = static_cast<double>(a.size());
+  EXPECT_GT(streets, 133 * 1.33 * 0.75);
+  EXPECT_LT(streets, 133 * 1.33 * 1.25);
+  int left = 0;
+  for (const Polyline& p : a) {
+    ASSERT_EQ(p.size(), 2u);
+    EXPECT_NEAR(p[0].y(), 0.0, 1e-9);  // starts on the route
+    EXPECT_GE(p[0].x(), 64.0);
+    EXPECT_LE(p[0].x(), 20000.0 - 64.0);
+    const Vec2 d = p[1] - p[0];
+    EXPECT_NEAR(d.norm(), 64.0, 1e-9);
+    EXPECT_GE(std::abs(d.y()) / 64.0, std::cos(25.0 * M_PI / 180.0) - 1e-9);  // near perpendicular
+    left += d.y() > 0;
+  }
+  EXPECT_NEAR(left / streets, 0.5, 0.1);
+  auto b = side_streets(r, 150.0, 64.0, 3);
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) EXPECT_TRUE(a[i][1].isApprox(b[i][1]));
+  EXPECT_NE(side_streets(r, 150.0, 64.0, 4).size() == a.size() &&
+                side_streets(r, 150.0, 64.0, 4)[0][1].isApprox(a[0][1]),
+            true);
+  EXPECT_TRUE(side_streets(straight_route(100.0), 150.0, 64.0, 3).empty());  // too short
+  EXPECT_THROW(side_streets(r, 0.0, 64.0, 3), InputError);
 }

@@ -1,13 +1,16 @@
 // The frontier-expansion sampler on a tiny random prior and transformer: dihedral scan orders on
-// hand-made masks, strips, known tokens kept, every strip token sampled, determinism, and a
-// decoded raster whose size and georeference follow the route.
+// hand-made masks, strips, known tokens kept, every strip token sampled, determinism, a
+// decoded raster whose size and georeference follow the route, and route following with a
+// sketch model (the corridor sketch by hand, the weight steering the draws).
 #include <gtest/gtest.h>
 
 #include <set>
 
 #include "mapprior/core/error.h"
 #include "mapprior/core/procedural_route.h"
+#include "mapprior/core/sketch.h"
 #include "mapprior/model/frontier_sampler.h"
+#include "mapprior/model/refine.h"
 
 using namespace mapprior;
 
@@ -261,4 +264,90 @@ TEST(Frontier, DecodedRasterFollowsTheRoute) {
   });
   EXPECT_GT(tiles, 1);
   for (const auto& tk : strip.order) EXPECT_TRUE(covered.count({tk.col, tk.row}));
+}
+
+namespace {
+
+// A one-step refine model of the tiny prior whose every cell strongly prefers code `favourite`
+// (final norm flattened to a constant, the head reading it only into that code).
+TokenTransformer sure_sketch_model(const PriorConfig& pc, int favourite) {
+  TransformerConfig c = TransformerConfig::tiny();
+  c.vocab_size = c.cond_vocab_size = pc.codebook_size;
+  c.window = pc.latent_size();
+  c.cond_length = c.z_length();
+  c.feature_channels = kRefineFeatureChannels;
+  c.feature_embd = 8;
+  c.one_step = true;
+  TokenTransformer m(c);
+  torch::NoGradGuard ng;
+  auto p = m->named_parameters();
+  p["ln_f.weight"].zero_();
+  p["ln_f.bias"].fill_(1.0f);
+  p["head.weight"].zero_();
+  p["head.weight"][favourite].fill_(1.0f);
+  return m;
+}
+
+}  // namespace
+
+TEST(Frontier, SketchOfAWindowIsTheRouteCorridor) {
+  FrontierSampler fs = tiny_sampler();
+  // Tokens of 2 m, windows of 8 tokens (32 px); the route runs east along y = -5 m, i.e. through
+  // pixel row 10 of the window whose top-left token is (0, 0).
+  Route route(Polyline{Vec2(-20, -5), Vec2(40, -5)});
+  auto sk = fs.sketch_window(route, 0, 0);
+  ASSERT_EQ(sk.sizes(), (std::vector<int64_t>{1, 6, 32, 32}));
+  auto d = sk[0][0];
+  const double radius_px = SketchParams{}.corridor_m / kMetersPerPixel;  // 8 px
+  for (int r = 0; r < 32; ++r) {
+    const double dist = std::abs(r + 0.5 - 10.0);
+    const float want = dist <= radius_px ? 1.0f : 0.0f;
+    for (int c = 0; c < 32; c += 7) EXPECT_EQ(d[r][c].item<float>(), want) << r << " " << c;
+  }
+  EXPECT_EQ(sk.slice(1, 1, 6).abs().sum().item<float>(), 0.0f);
+  // A window far from the route has an empty sketch.
+  EXPECT_EQ(fs.sketch_window(route, 0, 40).sum().item<float>(), 0.0f);
+}
+
+TEST(Frontier, SketchModelSteersRouteFollowing) {
+  torch::manual_seed(1);
+  VQAutoencoder prior(PriorConfig::tiny());
+  auto cfg = TransformerConfig::tiny();
+  cfg.window = 8;
+  FrontierSampler fs(prior, TokenTransformer(cfg));
+  EXPECT_THROW(fs.set_sketch_model(TokenTransformer(cfg)), ModelError);  // not a refine model
+  EXPECT_FALSE(fs.has_sketch_model());
+  fs.set_sketch_model(sure_sketch_model(prior->config(), 7));
+  Route route = straight_route(60.0);
+  FrontierOptions opt;
+  opt.width = 8;
+  opt.seed = 4;
+  TokenCanvas free;
+  fs.sample(route, free, opt);  // not following: the sketch is not used
+  opt.follow_route = true;
+  opt.sketch_weight = 0;  // following with weight 0: the same draws
+  TokenCanvas zero;
+  FrontierStats s0 = fs.sample(route, zero, opt);
+  EXPECT_EQ(s0.sketched, 0);
+  opt.sketch_weight = 60;  // a heavy weight: every sampled token is the sketch's favourite
+  TokenCanvas steered;
+  FrontierStats st = fs.sample(route, steered, opt);
+  EXPECT_EQ(st.sketched, st.sampled);
+  EXPECT_EQ(st.guided, 0);  // no code statistics set
+  long tokens = 0, favourite = 0, differs = 0;
+  free.for_each_chunk([&](TokenCoord o, const std::vector<std::int32_t>& t) {
+    for (int i = 0; i < static_cast<int>(t.size()); ++i) {
+      if (t[i] == TokenCanvas::kUnknown) continue;
+      const std::int64_t col = o.col + i % free.chunk_size(), row = o.row + i / free.chunk_size();
+      ++tokens;
+      EXPECT_EQ(zero.get(col, row), t[i]);
+      favourite += steered.get(col, row) == 7;
+      differs += t[i] != 7;
+    }
+  });
+  EXPECT_GT(tokens, 0);
+  EXPECT_EQ(favourite, tokens);
+  EXPECT_GT(differs, 0);  // unsteered, other codes are drawn
+  opt.sketch_weight = -1;
+  EXPECT_THROW(opt.check(), InputError);
 }

@@ -41,6 +41,9 @@ struct GenerateArgs {
       (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "sampler-uncond.safetensors").string();
   std::string route_guide =
       (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "prior-codes.safetensors").string();
+  std::string sketch_model =
+      (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "sampler-sketch.safetensors").string();
+  std::string follow_with = "sketch";  // sketch | codes | both
   std::string out;
   bool unconditional = false;
   bool follow_route = false;  // the default; the flag only says so explicitly
@@ -176,8 +179,35 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     throw InputError("--follow-route and --unconditional exclude each other; pass one");
   FrontierOptions frontier = a.frontier;
   frontier.follow_route = !a.unconditional;
-  std::string guide_id;
-  if (frontier.follow_route) {
+  std::string guide_id, sketch_id;
+  const bool use_sketch = frontier.follow_route && a.follow_with != "codes";
+  const bool use_codes = frontier.follow_route && a.follow_with != "sketch";
+  if (use_sketch) {
+    require_model(a.sketch_model, "sketch model",
+                  "mapprior train sampler --mode refine --preset sketch --one-step --prior P --data D "
+                  "--out RUN, or pass --follow-with codes");
+    std::string sketch_mode;
+    TokenTransformer sketch = load_sampler(a.sketch_model, &sketch_mode);
+    if (sketch_mode != "refine-sketch-1step")
+      throw ModelError(a.sketch_model + ": a '" + sketch_mode + "' model, not the sketch model "
+                       "(train sampler --mode refine --preset sketch --one-step)");
+    auto card = read_safetensors_metadata(a.sketch_model);
+    auto it = card.find(kCardKey);
+    if (it != card.end()) {
+      auto j = nlohmann::json::parse(it->second, nullptr, false);
+      if (j.is_object() && j.contains("prior_id") && j["prior_id"] != prior_id)
+        throw ModelError(a.sketch_model + " was trained on prior " + j["prior_id"].get<std::string>() +
+                         " but " + a.prior + " is " + prior_id +
+                         "; pass the sketch model of this prior or --follow-with codes");
+    }
+    try {
+      fs.set_sketch_model(sketch);
+    } catch (const ModelError& e) {
+      throw ModelError(a.sketch_model + ": " + e.what());
+    }
+    sketch_id = weights_id(a.sketch_model);
+  }
+  if (use_codes) {
     CodeStats cs = load_code_stats(a.route_guide);  // ModelError with the fix when missing
     if (cs.prior_id != prior_id)
       throw ModelError(a.route_guide + " was measured on prior " + cs.prior_id + " but " + a.prior +
@@ -256,14 +286,20 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                   {"origin", a.origin.empty() ? nlohmann::json(nullptr) : nlohmann::json(a.origin)}};
   run["models"] = {{"prior", {{"path", a.prior}, {"id", prior_id}, {"card", read_model_card(a.prior)["card"]}}},
                    {"sampler", {{"path", a.sampler}, {"id", sampler_id}, {"mode", mode}}},
-                   {"route_guide", frontier.follow_route
+                   {"route_guide", use_codes
                                        ? nlohmann::json{{"path", a.route_guide}, {"id", guide_id},
                                                         {"min_drivable", a.min_drivable}}
-                                       : nlohmann::json(nullptr)}};
+                                       : nlohmann::json(nullptr)},
+                   {"sketch_model", use_sketch ? nlohmann::json{{"path", a.sketch_model}, {"id", sketch_id}}
+                                               : nlohmann::json(nullptr)}};
   run["sampling"] = {{"step_m", a.frontier.step},
                      {"width_m", a.frontier.width},
                      {"follow_route", frontier.follow_route},
+                     {"follow_with", frontier.follow_route ? nlohmann::json(a.follow_with) : nlohmann::json(nullptr)},
                      {"guide_strength", a.frontier.guide_strength},
+                     {"sketch_weight", a.frontier.sketch_weight},
+                     {"side_streets_m", a.frontier.side_streets},
+                     {"side_streets", st.side_streets},
                      {"temperature", a.frontier.sampling.temperature},
                      {"top_k", a.frontier.sampling.top_k},
                      {"top_p", a.frontier.sampling.top_p},
@@ -271,6 +307,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      {"lanes", st.lanes},
                      {"passes", st.passes},
                      {"guided_tokens", st.guided},
+                     {"sketched_tokens", st.sketched},
                      {"windows", st.windows},
                      {"cleanup_windows", st.cleanup_windows},
                      {"sampled_tokens", st.sampled},
@@ -317,11 +354,19 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--sampler", a->sampler, "The sampler's .safetensors");
   cmd->add_flag("--unconditional", a->unconditional,
                 "Run the pure prior along the route (the paper's mode); by default the route is "
-                "followed: tokens under its centre line keep only codes that are drivable there");
+                "followed (--follow-with)");
   cmd->add_flag("--follow-route", a->follow_route,
-                "Keep a road on the route (the default; see --route-guide, --min-drivable)");
+                "Keep a road on the route (the default; see --follow-with)");
+  cmd->add_option("--follow-with", a->follow_with,
+                  "Route following: sketch (the route drawn as a corridor sketch, which the sketch "
+                  "model turns into per-token log-probabilities added to the sampler's), codes "
+                  "(tokens under the centre line keep only codes drivable there) or both")
+      ->check(CLI::IsMember({"sketch", "codes", "both"}));
+  cmd->add_option("--sketch-model", a->sketch_model,
+                  "The sketch model for --follow-with sketch (train sampler --mode refine --preset "
+                  "sketch --one-step)");
   cmd->add_option("--route-guide", a->route_guide,
-                  "The prior's code statistics for route following (mapprior train route-guide)");
+                  "The prior's code statistics for --follow-with codes (mapprior train route-guide)");
   cmd->add_option("--out,-o", a->out, "Output directory (created if missing)")->required();
   cmd->add_option("--formats", a->formats, "Exports: geotiff, png, gif, gltf, gpkg, geojson")
       ->delimiter(',');
@@ -330,6 +375,12 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--seed", a->frontier.seed, "Seed of the route (curvy) and the sampling");
   cmd->add_option("--step", a->frontier.step, "Metres between windows along the route");
   cmd->add_option("--width", a->frontier.width, "Width of the generated strip in metres");
+  cmd->add_option("--sketch-weight", a->frontier.sketch_weight,
+                  "Route following with the sketch: weight of its log-probabilities (0 = off)")
+      ->check(CLI::Range(0.0, 100.0));
+  cmd->add_option("--side-streets", a->frontier.side_streets,
+                  "Route following with the sketch: procedural side streets drawn into the sketch, "
+                  "on average this many metres apart (0 = none)");
   cmd->add_option("--min-drivable", a->min_drivable,
                   "Route following: the least mean drivable fraction a code needs under the route")
       ->check(CLI::Range(0.0, 1.0));

@@ -6,6 +6,7 @@
 //   CurvyRouteOptions opt;  opt.seed = 7;
 //   Route c = curvy_route(30000.0, opt);                // 30 km, same seed -> same route
 #include <cstdint>
+#include <vector>
 
 #include "mapprior/core/route.h"
 
@@ -31,6 +32,15 @@ Route straight_route(double length);
 // integral (closed form, so vertices do not accumulate error), stays within
 // max_heading_deviation of east. Throws InputError unless length > 0.
 Route curvy_route(double length, const CurvyRouteOptions& options = {});
+
+// Procedural side streets for route following (generate --side-streets): branches that leave
+// the route at random arc lengths, on average `spacing` metres apart (at least spacing / 3),
+// each to the left, to the right or both ways (a crossroads), at up to 25 degrees from the
+// perpendicular, `length` metres long. None within `length` of either end. Each polyline starts
+// on the route. The same route, spacing, length and seed give the same streets.
+// Throws InputError unless spacing > 0 and length > 0.
+std::vector<Polyline> side_streets(const Route& route, double spacing, double length,
+                                   std::uint64_t seed);
 
 // The longest route generate takes, in metres: beyond it even a narrow strip's raster would not
 // fit in memory (and a curvy route's vertices alone would take gigabytes).

@@ -56,9 +56,17 @@ struct FrontierOptions {
   // 2 cores: a batch-1 KV step is a chain of small gemv calls that a second thread only slows
   // (docs/benchmarks.md, Sampler).
   int sampling_threads = 1;
-  // Route following: tokens under the route's centre line keep only codes that are drivable
-  // there (route_guide.h); needs FrontierSampler::set_route_guide.
+  // Route following, by the guides the sampler has (at least one is needed):
+  // - the sketch model (set_sketch_model): every window's route is drawn as a corridor sketch
+  //   (core/sketch.h) and each sampled token's logits get sketch_weight * log p_sketch(z | sketch);
+  // - the code statistics (set_route_guide): tokens under the centre line keep only codes that are
+  //   drivable there (route_guide.h, guide_strength).
   bool follow_route = false;
+  double sketch_weight = 1.5;  // chosen on train windows (docs/realism.md, "Sketch following")
+  // Sketch route following: procedural side streets (core/procedural_route.h side_streets),
+  // drawn into the sketch only, on average this many metres apart along the route; 0 = none.
+  // They run width / 2 + 16 m from the route, out of the strip.
+  double side_streets = 80.0;
   // 0: keep only the codes drivable under the route (a hard mask); > 0: add this times
   // log(drivable fraction) to their logits instead, so a likely code that is less drivable
   // can still win.
@@ -75,6 +83,8 @@ struct FrontierStats {
   long lanes = 1;            // frontiers advanced side by side (FrontierOptions::segment)
   long passes = 0;           // batched window passes
   long guided = 0;           // tokens sampled under the route with the route guide's mask
+  long sketched = 0;         // tokens sampled with the sketch model's log-probabilities
+  long side_streets = 0;     // procedural side streets drawn into the sketch
   long cleanup_windows = 0;  // of which centred on strip tokens the route windows missed
   long sampled = 0;          // tokens sampled (strip and the context before them)
   long fed = 0;              // known tokens fed as context
@@ -144,6 +154,17 @@ class FrontierSampler {
   std::int32_t empty_code() const { return empty_code_; }
   // The code statistics that route following uses (FrontierOptions::follow_route).
   void set_route_guide(RouteGuide guide) { guide_ = std::move(guide); }
+  // The sketch model for route following (FrontierOptions::follow_route): a one-step refine
+  // model trained with --preset sketch for this prior. ModelError when it is not one.
+  void set_sketch_model(TokenTransformer model);
+  bool has_sketch_model() const { return !sketch_.is_empty(); }
+  bool has_route_guide() const { return !guide_.empty(); }
+  // The sketch that route following gives the sketch model for the window whose top-left token
+  // is (col0, row0): [1, 6, S, S], the route's corridor (SketchParams::corridor_m) in the
+  // drivable plane, 0 elsewhere.
+  torch::Tensor sketch_window(const Route& route, std::int64_t col0, std::int64_t row0) const {
+    return route_sketch(route_pieces({route.points()}), col0, row0);
+  }
   // Which sub-cells (route_guide.h) of each token the route's centre line crosses, by (col, row).
   using RouteCells = std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>;
   RouteCells route_cells(const Route& route) const;
@@ -154,13 +175,40 @@ class FrontierSampler {
   int window_ = 0, ppt_ = 0;
   std::int32_t empty_code_ = 0;
   RouteGuide guide_;
+  TokenTransformer sketch_{nullptr};
 
-  // Route following inside one sample(): the route's cells, the strength, and the tokens guided.
+  // Polylines (the route, side streets) cut into pieces of at most half a token, by the token
+  // of each piece's midpoint.
+  using RoutePieces = std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::pair<Vec2, Vec2>>>;
+  RoutePieces route_pieces(const std::vector<Polyline>& lines) const;
+  // The sketch of the route in window (col0, row0): [1, 6, S, S], corridors in the drivable plane.
+  torch::Tensor route_sketch(const RoutePieces& pieces, std::int64_t col0, std::int64_t row0) const;
+
+  // The sketch model's weighted log-probabilities [N, V] by window origin. A window not yet
+  // known is computed in one batch with the route windows planned after it (a batch-1 pass of
+  // the encoder and the one-step model costs about twice as much per window), and only the
+  // newest entries are kept.
+  struct SketchCache {
+    using Key = std::pair<std::int64_t, std::int64_t>;
+    std::vector<Key> planned;              // route window origins in sampling order
+    std::map<Key, std::size_t> plan_index;  // first position of each in `planned`
+    std::map<Key, torch::Tensor> logp;
+    std::vector<Key> order;                // insertion order, for eviction
+    int threads = 0;                       // for the sketch passes (0 = as set)
+  };
+  // Route following inside one sample(): the route's cells and pieces, the weights, and the
+  // tokens guided.
   struct Guidance {
-    const RouteCells* cells = nullptr;
+    const RouteCells* cells = nullptr;  // code statistics (null: not used)
     double strength = 0.0;
     long guided = 0;
+    const RoutePieces* pieces = nullptr;  // sketch model (null: not used)
+    double sketch_weight = 0.0;
+    long sketched = 0;
+    SketchCache sketch;
   };
+  // The weighted sketch log-probabilities of these window origins: [B, N, V].
+  torch::Tensor sketch_log_probs(Guidance& g, const std::vector<SketchCache::Key>& origins);
   std::vector<long> sample_windows(TokenCanvas& canvas, const std::vector<WindowJob>& jobs,
                                    const SamplingOptions& sampling, torch::Generator& gen,
                                    long* fed, Guidance* guidance);
