@@ -82,6 +82,11 @@ void FrontierOptions::check() const {
 }
 
 namespace {
+// Puts LibTorch's thread count back when it goes out of scope.
+struct ThreadsRestorer {
+  int before = torch::get_num_threads();
+  ~ThreadsRestorer() { torch::set_num_threads(before); }
+};
 std::int64_t token_col(double x, double t) { return static_cast<std::int64_t>(std::floor(x / t)); }
 std::int64_t token_row(double y, double t) { return static_cast<std::int64_t>(std::floor(-y / t)); }
 Vec2 token_centre(std::int64_t col, std::int64_t row, double t) {
@@ -338,10 +343,7 @@ torch::Tensor FrontierSampler::sketch_log_probs(Guidance& g, const std::vector<S
       for (std::size_t i = it->second + 1; i < c.planned.size() && todo.size() < kBatch; ++i)
         want(c.planned[i]);
     }
-    struct Threads {
-      int before;
-      ~Threads() { torch::set_num_threads(before); }
-    } threads{torch::get_num_threads()};
+    ThreadsRestorer threads;
     if (c.threads > 0) torch::set_num_threads(c.threads);
     std::vector<torch::Tensor> sk;
     for (const auto& [col0, row0] : todo) sk.push_back(route_sketch(*g.pieces, col0, row0));
@@ -389,10 +391,12 @@ torch::Tensor FrontierSampler::route_sketch(const RoutePieces& pieces, std::int6
   const int S = window_ * ppt_;
   const double res = kMetersPerPixel, radius = SketchParams{}.corridor_m / res;
   BinaryMask m(S, S);
-  // Pieces are at most half a token long and the corridor narrower than a token, so those
-  // whose midpoint is within one token of the window are all that can reach it.
-  for (std::int64_t row = row0 - 1; row <= row0 + window_; ++row)
-    for (std::int64_t col = col0 - 1; col <= col0 + window_; ++col) {
+  // Pieces are at most half a token long: those whose midpoint lies within the corridor's
+  // radius plus a quarter token of the window are all that can reach it.
+  const double t = token_size();
+  const std::int64_t pad = static_cast<std::int64_t>(std::ceil((radius * res + t / 4) / t));
+  for (std::int64_t row = row0 - pad; row < row0 + window_ + pad; ++row)
+    for (std::int64_t col = col0 - pad; col < col0 + window_ + pad; ++col) {
       auto it = pieces.find({col, row});
       if (it == pieces.end()) continue;
       for (const auto& [a, b] : it->second) {
@@ -430,10 +434,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
                                       const FrontierOptions& opt) {
   opt.check();
   const auto t0 = std::chrono::steady_clock::now();
-  struct Threads {
-    int before;
-    ~Threads() { torch::set_num_threads(before); }
-  } threads{torch::get_num_threads()};
+  ThreadsRestorer threads;
   if (opt.sampling_threads > 0) torch::set_num_threads(opt.sampling_threads);
   const double t = token_size();
   TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);

@@ -11,6 +11,7 @@
 #include "mapprior/core/sketch.h"
 #include "mapprior/model/frontier_sampler.h"
 #include "mapprior/model/refine.h"
+#include "tiny_refine.h"
 
 using namespace mapprior;
 
@@ -271,14 +272,7 @@ namespace {
 // A one-step refine model of the tiny prior whose every cell strongly prefers code `favourite`
 // (final norm flattened to a constant, the head reading it only into that code).
 TokenTransformer sure_sketch_model(const PriorConfig& pc, int favourite) {
-  TransformerConfig c = TransformerConfig::tiny();
-  c.vocab_size = c.cond_vocab_size = pc.codebook_size;
-  c.window = pc.latent_size();
-  c.cond_length = c.z_length();
-  c.feature_channels = kRefineFeatureChannels;
-  c.feature_embd = 8;
-  c.one_step = true;
-  TokenTransformer m(c);
+  TokenTransformer m(mapprior_test::refine_config(pc, true));
   torch::NoGradGuard ng;
   auto p = m->named_parameters();
   p["ln_f.weight"].zero_();

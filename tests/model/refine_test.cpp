@@ -4,8 +4,10 @@
 
 #include "mapprior/core/error.h"
 #include "mapprior/model/refine.h"
+#include "tiny_refine.h"
 
 using namespace mapprior;
+using mapprior_test::refine_config;
 
 TEST(RefineFeatures, PoolsSubcellsClassMajorThenRange) {
   // 32 px window, 2 x 2 tokens of 16 px: sub-cells of 4 px.
@@ -58,16 +60,6 @@ namespace {
 VQAutoencoder tiny_prior() {
   torch::manual_seed(2);
   return VQAutoencoder(PriorConfig::tiny());
-}
-TransformerConfig refine_config(const PriorConfig& pc, bool one_step) {
-  TransformerConfig c = TransformerConfig::tiny();
-  c.vocab_size = c.cond_vocab_size = pc.codebook_size;
-  c.window = pc.latent_size();
-  c.cond_length = c.z_length();
-  c.feature_channels = kRefineFeatureChannels;
-  c.feature_embd = 8;
-  c.one_step = one_step;
-  return c;
 }
 }  // namespace
 
