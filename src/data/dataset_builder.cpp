@@ -11,6 +11,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "mapprior/core/atomic_file.h"
+#include "mapprior/core/dir_cleanup.h"
 #include "mapprior/core/error.h"
 #include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
@@ -308,14 +309,7 @@ nlohmann::json stats_json(const SplitStats& s, const std::vector<PreparedSource>
 DatasetManifest build_dataset(const DatasetBuildOptions& o) {
   o.check();
   // A failed build (a bad source, Ctrl-C) leaves no --out directory it made.
-  struct RemoveIfEmpty {
-    fs::path dir;
-    bool armed;
-    ~RemoveIfEmpty() {
-      std::error_code ec;
-      if (armed) fs::remove(dir, ec);  // only succeeds when empty
-    }
-  } cleanup{o.out, !fs::exists(o.out)};
+  RemoveIfEmpty cleanup(o.out);
   ensure_writable_dir(o.out);
   InterruptGuard guard;
   auto t0 = std::chrono::steady_clock::now();

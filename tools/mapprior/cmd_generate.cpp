@@ -11,6 +11,7 @@
 
 #include "commands.h"
 #include "mapprior/core/atomic_file.h"
+#include "mapprior/core/dir_cleanup.h"
 #include "mapprior/core/classes.h"
 #include "mapprior/core/error.h"
 #include "mapprior/core/interrupt.h"
@@ -234,17 +235,9 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     }
   }
   timings["load_s"] = since(t);
-  const bool out_existed = fs::exists(a.out);
-  ensure_writable_dir(a.out);
   // A failed or interrupted run leaves no --out directory it made (export_map cleans its own).
-  struct RemoveIfEmpty {
-    fs::path dir;
-    bool armed;
-    ~RemoveIfEmpty() {
-      std::error_code ec;
-      if (armed) fs::remove(dir, ec);  // only succeeds when empty
-    }
-  } cleanup{a.out, !out_existed};
+  RemoveIfEmpty cleanup(a.out);
+  ensure_writable_dir(a.out);
   // The first Ctrl-C stops sampling, decoding or export at the next window, tile or format.
   InterruptGuard guard;
   torch::set_num_threads(thread_count());
