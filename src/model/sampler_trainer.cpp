@@ -219,6 +219,16 @@ std::string weights_id(const fs::path& p) {
   return s.str();
 }
 
+std::vector<std::string> prior_code_ids(const fs::path& prior) {
+  std::vector<std::string> ids = {weights_id(prior)};
+  const nlohmann::json card = read_model_card(prior)["card"];
+  if (card.is_object() && card.contains("code_ids") && card["code_ids"].is_array())
+    for (const auto& id : card["code_ids"])
+      if (id.is_string() && std::find(ids.begin(), ids.end(), id.get<std::string>()) == ids.end())
+        ids.push_back(id.get<std::string>());
+  return ids;
+}
+
 SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   opt.check();
   if (opt.mode == "refine") return train_refine(opt);

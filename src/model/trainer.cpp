@@ -17,6 +17,7 @@
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/discriminator.h"
+#include "mapprior/model/sampler_trainer.h"
 #include "mapprior/model/vq_autoencoder.h"
 
 namespace mapprior {
@@ -35,6 +36,15 @@ void PriorTrainOptions::check() const {
   if (!(checkpoint_minutes > 0)) fail("--checkpoint-minutes must be > 0");
   if (eval_every < 1 || val_batch < 1 || log_every < 1)
     fail("eval_every, val_batch and log_every must be >= 1");
+  if (lr_schedule != "constant" && lr_schedule != "cosine")
+    fail("--lr-schedule must be constant or cosine, not '" + lr_schedule + "'");
+  if (lr_schedule == "cosine" && steps == 0)
+    fail("--lr-schedule cosine decays to --steps; give --steps");
+  if (!(lr_min_ratio >= 0 && lr_min_ratio <= 1)) fail("--lr-min-ratio must be in [0, 1]");
+  if (!init.empty() && resume)
+    fail("--init starts a new run from a prior; drop it when resuming (the checkpoint has it)");
+  if (decoder_only && init.empty() && !resume)
+    fail("--decoder-only fine-tunes an existing prior; give --init PRIOR.safetensors");
 }
 
 namespace {
@@ -150,6 +160,11 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     if (given && given->to_json() != cfg.to_json())
       throw InputError(opt.config.string() + ": differs from the config of the run being resumed (" +
                        ckpt_path.string() + "); drop --config when resuming");
+  } else if (!opt.init.empty()) {
+    cfg = PriorConfig::from_json(read_model_card(opt.init)["config"]);
+    if (given && given->to_json() != cfg.to_json())
+      throw InputError(opt.config.string() + ": differs from the config of --init " +
+                       opt.init.string() + "; drop --config when fine-tuning");
   } else if (given) {
     cfg = *given;
   }
@@ -167,8 +182,33 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
   disc->to(dev);
   use_channels_last(*model);
   use_channels_last(*disc);
+  // Fine-tuning state: whether only the decoder trains, and the ids of the priors whose codes
+  // these weights share (kept in the checkpoint, written to the weights' card).
+  bool decoder_only = opt.decoder_only;
+  nlohmann::json code_ids = nlohmann::json::array();
+  if (!opt.init.empty()) {
+    VQAutoencoder init = load_prior(opt.init, &cfg);
+    torch::NoGradGuard ng;
+    auto src = module_tensors(*init);
+    load_module_tensors(*model, src, opt.init.string());
+    model->to(dev);
+    if (decoder_only) code_ids = prior_code_ids(opt.init);
+    log::info() << "starting from " << opt.init.string()
+                << (decoder_only ? " (decoder only; encoder and codebook frozen)" : "");
+  }
+  if (opt.resume) {  // before the optimizer: it holds only the decoder's parameters then
+    torch::Tensor dec_only;
+    if (ckpt.try_read("decoder_only", dec_only)) {
+      decoder_only = dec_only.item<bool>();
+      c10::IValue ids;
+      if (ckpt.try_read("code_ids", ids)) code_ids = nlohmann::json::parse(ids.toStringRef());
+    }
+    if (opt.decoder_only && !decoder_only)
+      throw InputError(ckpt_path.string() + ": this run trains the whole prior; drop "
+                       "--decoder-only when resuming it");
+  }
   auto adam = torch::optim::AdamOptions(opt.lr).betas({0.5, 0.9});
-  torch::optim::Adam opt_g(model->parameters(), adam);
+  torch::optim::Adam opt_g(decoder_only ? model->decoder->parameters() : model->parameters(), adam);
   torch::optim::Adam opt_d(disc->parameters(), adam);
   at::Generator gen = at::detail::createCPUGenerator(opt.seed);
   TrainState st;
@@ -234,6 +274,11 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     c["lr"] = opt.lr;
     c["seed"] = opt.seed;
     c["val_batch_iou"] = last_eval_iou;  // IoU on the fixed validation batch at the last eval
+    c["lr_schedule"] = opt.lr_schedule;
+    if (decoder_only) {
+      c["decoder_only"] = true;
+      c["code_ids"] = code_ids;  // priors with the same encoder and codebook (same codes)
+    }
     return c;
   };
 
@@ -255,10 +300,25 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     root.write("wall_seconds", torch::tensor(st.wall_seconds, torch::kDouble));
     root.write("codebook_initialized", torch::tensor(st.codebook_initialized));
     root.write("rng", gen.get_state());
+    root.write("decoder_only", torch::tensor(decoder_only));
+    root.write("code_ids", c10::IValue(code_ids.dump()));
     save_training_checkpoint(root, ckpt_path);
     if (opt.export_each_checkpoint || std::string(why) == "final")
       save_prior(model, weights_path, card(), StorageDtype::kF16);
     log::debug() << "checkpoint (" << why << ") at step " << st.step;
+  };
+
+  if (decoder_only) {
+    st.codebook_initialized = true;
+    for (auto& p : model->encoder->parameters()) p.set_requires_grad(false);
+    for (auto& p : model->quantizer->parameters()) p.set_requires_grad(false);
+  }
+  // The learning rate of a step: constant, or cosine from lr to lr * lr_min_ratio at opt.steps.
+  auto lr_at = [&](long step) {
+    if (opt.lr_schedule != "cosine") return opt.lr;
+    const double f = std::min(1.0, static_cast<double>(step) / static_cast<double>(opt.steps));
+    const double lo = opt.lr * opt.lr_min_ratio;
+    return lo + 0.5 * (opt.lr - lo) * (1 + std::cos(3.14159265358979323846 * f));
   };
 
   InterruptGuard guard;
@@ -292,7 +352,21 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
       model->quantizer->init_from(model->encoder(x), gen);
       st.codebook_initialized = true;
     }
-    auto out = model->forward(x);
+    PriorOutput out;
+    if (decoder_only) {
+      torch::Tensor z_q;
+      {
+        torch::NoGradGuard ng;
+        out.z_e = model->encoder(x);
+        z_q = model->quantizer(out.z_e).z_q;
+      }
+      out.logits = model->decoder(z_q);
+      out.vq_loss = torch::zeros({}, x.options());
+    } else {
+      out = model->forward(x);
+    }
+    for (auto& g : opt_g.param_groups())
+      static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr_at(st.step));
     auto rec = reconstruction_loss(out.logits, x, cfg);
     auto loss = rec + out.vq_loss;
     const bool gan_on = cfg.disc_start >= 0 && st.step >= cfg.disc_start && cfg.disc_weight > 0;
@@ -318,7 +392,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     ++st.step;
     st.samples += B;
     samples_here += B;
-    if (cfg.restart_every > 0 && st.step % cfg.restart_every == 0)
+    if (!decoder_only && cfg.restart_every > 0 && st.step % cfg.restart_every == 0)
       restarted += model->quantizer->restart_dead_codes(out.z_e, gen);
 
     const double loss_now = loss.item<double>();
@@ -341,6 +415,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
                           {"rec", acc_rec / acc_n},
                           {"vq", acc_vq / acc_n},
                           {"samples_per_s", sps},
+                          {"lr", lr_at(st.step)},
                           {"restarted_codes", restarted}};
       if (gan_on) {
         j["g"] = acc_g / acc_n;

@@ -12,6 +12,7 @@
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/discriminator.h"
 #include "mapprior/model/safetensors.h"
+#include "mapprior/model/sampler_trainer.h"
 #include "mapprior/model/trainer.h"
 #include "mapprior/model/vq_autoencoder.h"
 #include "mapprior_test/test_paths.h"
@@ -440,4 +441,63 @@ TEST(Trainer, WrongWindowSizeIsAnInputError) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("24 x 24"), std::string::npos) << e.what();
   }
+}
+
+TEST(Trainer, DecoderOnlyFineTuneKeepsTheCodes) {
+  TempDir dir;
+  write_dataset(dir / "ds", 32, 24, 6);
+  const fs::path cfg = write_tiny_config(dir.path);
+  auto base = tiny_options(dir / "ds", dir / "base", cfg);
+  base.steps = 4;
+  train_prior(base);
+  const fs::path init = dir / "base" / "prior.safetensors";
+
+  auto ft = tiny_options(dir / "ds", dir / "ft", "");
+  ft.init = init;
+  ft.decoder_only = true;
+  ft.steps = 6;
+  ft.lr_schedule = "cosine";
+  ft.check();
+  train_prior(ft);
+  // The encoder and codebook are bit-identical, the decoder has moved.
+  const SafeTensors a = read_safetensors(init), b = read_safetensors(dir / "ft" / "prior.safetensors");
+  int decoder_changed = 0;
+  for (const auto& [name, t] : a.tensors) {
+    ASSERT_TRUE(b.tensors.count(name)) << name;
+    if (name.rfind("decoder.", 0) == 0)
+      decoder_changed += !torch::equal(t, b.tensors.at(name));
+    else
+      EXPECT_TRUE(torch::equal(t, b.tensors.at(name))) << name;
+  }
+  EXPECT_GT(decoder_changed, 0);
+  // The card names the prior whose codes it keeps; prior_code_ids follows it.
+  const auto ids = prior_code_ids(dir / "ft" / "prior.safetensors");
+  ASSERT_EQ(ids.size(), 2u);
+  EXPECT_EQ(ids[0], weights_id(dir / "ft" / "prior.safetensors"));
+  EXPECT_EQ(ids[1], weights_id(init));
+  EXPECT_EQ(prior_code_ids(init).size(), 1u);
+
+  // Interrupted at once and resumed (without --init or --decoder-only: the checkpoint has
+  // them), it ends where the straight run ended.
+  auto part = ft;
+  part.out = dir / "part";
+  request_interrupt();
+  EXPECT_TRUE(train_prior(part).interrupted);
+  clear_interrupt();
+  part.resume = true;
+  part.init.clear();
+  part.decoder_only = false;
+  EXPECT_EQ(train_prior(part).step, 6);
+  expect_same_tensors(b, read_safetensors(dir / "part" / "prior.safetensors"));
+  EXPECT_EQ(prior_code_ids(dir / "part" / "prior.safetensors").at(1), weights_id(init));
+
+  // Bad combinations are input errors.
+  auto no_init = tiny_options(dir / "ds", dir / "x", cfg);
+  no_init.steps = 2;
+  no_init.decoder_only = true;
+  EXPECT_THROW(no_init.check(), InputError);
+  auto cosine_no_steps = tiny_options(dir / "ds", dir / "x", cfg);
+  cosine_no_steps.minutes = 1;
+  cosine_no_steps.lr_schedule = "cosine";
+  EXPECT_THROW(cosine_no_steps.check(), InputError);
 }

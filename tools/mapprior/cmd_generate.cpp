@@ -3,6 +3,7 @@
 // module links both, so this file composes them and holds no algorithm of its own.
 //   mapprior generate --length 30km --route curvy --seed 7 --out DIR
 //   -> DIR/map.tif, overview.png, strips/, flythrough.gif, map.glb, route.geojson, run.json
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -176,6 +177,11 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      "sampler (--mode uncond) only so far");
   FrontierSampler fs(prior, sampler);  // ModelError when the codebooks differ
   const std::string prior_id = weights_id(a.prior), sampler_id = weights_id(a.sampler);
+  // Models record the prior whose codes they learned; a decoder fine-tune keeps those codes.
+  const std::vector<std::string> code_ids = prior_code_ids(a.prior);
+  auto same_codes = [&](const std::string& id) {
+    return std::find(code_ids.begin(), code_ids.end(), id) != code_ids.end();
+  };
   if (a.follow_route && a.unconditional)
     throw InputError("--follow-route and --unconditional exclude each other; pass one");
   FrontierOptions frontier = a.frontier;
@@ -196,7 +202,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     auto it = card.find(kCardKey);
     if (it != card.end()) {
       auto j = nlohmann::json::parse(it->second, nullptr, false);
-      if (j.is_object() && j.contains("prior_id") && j["prior_id"] != prior_id)
+      if (j.is_object() && j.contains("prior_id") && !same_codes(j["prior_id"]))
         throw ModelError(a.sketch_model + " was trained on prior " + j["prior_id"].get<std::string>() +
                          " but " + a.prior + " is " + prior_id +
                          "; pass the sketch model of this prior or --follow-with codes");
@@ -210,7 +216,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   }
   if (use_codes) {
     CodeStats cs = load_code_stats(a.route_guide);  // ModelError with the fix when missing
-    if (cs.prior_id != prior_id)
+    if (!same_codes(cs.prior_id))
       throw ModelError(a.route_guide + " was measured on prior " + cs.prior_id + " but " + a.prior +
                        " is " + prior_id + "; remake it with `mapprior train route-guide --prior " +
                        a.prior + " --data D --out " + a.route_guide + "` or pass --unconditional");
@@ -227,7 +233,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
     auto it = card.find(kCardKey);
     if (it != card.end()) {
       auto j = nlohmann::json::parse(it->second, nullptr, false);
-      if (j.is_object() && j.contains("prior_id") && j["prior_id"] != prior_id)
+      if (j.is_object() && j.contains("prior_id") && !same_codes(j["prior_id"]))
         log::warn() << a.sampler << " was trained on prior " << j["prior_id"].get<std::string>()
                     << " but " << a.prior << " is " << prior_id
                     << "; if that is another prior the map will be noise: pass the prior it was "

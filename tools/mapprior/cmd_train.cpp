@@ -53,11 +53,25 @@ void register_train_prior(CLI::App& train, Registry& reg) {
       ->capture_default_str();
   cmd->add_option("--val-batch", o->val_batch, "Windows in the fixed validation batch")
       ->capture_default_str();
-  reg.push_back({cmd, [o, data, out, config] {
+  auto init = std::make_shared<std::string>();
+  cmd->add_option("--init", *init,
+                  "Start a new run from these prior weights (fine-tuning; their config is used)");
+  cmd->add_flag("--decoder-only", o->decoder_only,
+                "Train only the decoder of --init: the encoder and codebook stay frozen, so the "
+                "codes, and every sampler, sketch and refine model trained on them, stay valid");
+  cmd->add_option("--lr-schedule", o->lr_schedule,
+                  "constant, or cosine: decay to lr * --lr-min-ratio at --steps")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"constant", "cosine"}));
+  cmd->add_option("--lr-min-ratio", o->lr_min_ratio, "Final learning rate of the cosine schedule, "
+                  "as a fraction of --lr")
+      ->capture_default_str();
+  reg.push_back({cmd, [o, data, out, config, init] {
                    reexec_with_passive_omp_wait();  // 3-4x faster on busy cores (omp_env.h)
                    o->data = *data;
                    o->out = *out;
                    o->config = *config;
+                   o->init = *init;
                    PriorTrainResult r = train_prior(*o);
                    log::info() << "trained to step " << r.step << " (" << r.samples
                                << " samples in " << static_cast<long>(r.seconds) << " s, "

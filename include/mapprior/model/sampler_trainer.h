@@ -78,4 +78,9 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt);
 // Throws InputError when the file cannot be read.
 std::string weights_id(const fs::path& path);
 
+// The ids a prior's codes answer to: its own weights_id, then the ids in its card's "code_ids"
+// (priors it was decoder-fine-tuned from, whose encoder and codebook it keeps). A model trained
+// on codes of any of them works with this prior. Throws like weights_id and read_model_card.
+std::vector<std::string> prior_code_ids(const fs::path& prior);
+
 }  // namespace mapprior

@@ -32,6 +32,15 @@ struct PriorTrainOptions {
   int val_batch = 32;            // windows in the fixed validation batch
   int log_every = 10;            // steps between metrics.jsonl lines
   bool export_each_checkpoint = true;  // also write prior.safetensors at each checkpoint
+  // Fine-tuning. init: start a new run from these prior weights (their config is used).
+  // decoder_only: train the decoder alone; the encoder and codebook stay frozen, so every code
+  // (and every sampler, sketch or refine model trained on codes) stays valid. The weights record
+  // the ids of the priors whose codes they share ("code_ids", prior_code_ids()).
+  fs::path init;
+  bool decoder_only = false;
+  // constant, or cosine: lr falls to lr * lr_min_ratio at --steps (needs --steps).
+  std::string lr_schedule = "constant";
+  double lr_min_ratio = 0.05;
 
   void check() const;  // throws InputError naming the option and the fix
 };
