@@ -58,22 +58,13 @@ std::string random_tag() {
   return s.str();
 }
 
-bool map_has_content(const LayoutRaster& map) {
-  for (std::size_t i = 0; i < map.plane_size(); ++i) {
-    if (!map.valid().empty() && !map.valid()[i]) continue;
-    for (int c = 0; c < kNumClasses; ++c)
-      if (map.plane(c)[i] >= 128) return true;
-  }
-  return false;
-}
-
-void check_route_on_map(const LayoutRaster& map, const Route& route, const std::string& name,
+void check_route_on_map(const MapSource& map, const Route& route, const std::string& name,
                         double min_inside) {
-  const double f = route_fraction_inside(route, map);
+  const double f = route_on_class_fraction(map, route, -1, 1.0);
   if (f < min_inside) {
     Box2 b = route.bounds();
-    const Vec2 nw = map.geo.pixel_to_world(0, 0);
-    const Vec2 se = map.geo.pixel_to_world(map.width(), map.height());
+    const Vec2 nw = map.geo().pixel_to_world(0, 0);
+    const Vec2 se = map.geo().pixel_to_world(map.width(), map.height());
     std::ostringstream m;
     m.precision(1);
     m << std::fixed << name << ": " << (f == 0 ? "the route lies outside the map" : "only ")
@@ -84,6 +75,19 @@ void check_route_on_map(const LayoutRaster& map, const Route& route, const std::
       << "in lon/lat";
     throw InputError(m.str());
   }
+}
+
+// Formats that need the whole map in memory (tiles without a route, vector outlines) read a
+// map on disk whole, up to read_geotiff's limit.
+const LayoutRaster& whole_map(const MapSource& map, LayoutRaster& storage, const std::string& what) {
+  if (const LayoutRaster* r = map.in_memory()) return *r;
+  if (static_cast<double>(map.width()) * map.height() > 4e8)
+    throw InputError(what + " needs the whole map in memory, and this one (" +
+                     std::to_string(map.width()) + " x " + std::to_string(map.height()) +
+                     " px) is over 4e8 px; export geotiff, png, gif or gltf, or crop it first");
+  storage = map.window(0, 0, map.width(), map.height());
+  storage.metadata = map.metadata();
+  return storage;
 }
 
 }  // namespace
@@ -150,8 +154,13 @@ std::uint64_t estimate_export_bytes(double mapped_px, bool with_route,
 
 ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::path& out_dir,
                         const ExportOptions& options) {
+  return export_map(RasterSource(map), route, out_dir, options);
+}
+
+ExportReport export_map(const MapSource& map, const Route* route, const fs::path& out_dir,
+                        const ExportOptions& options) {
   options.check();
-  if (map.empty())
+  if (map.width() == 0 || map.height() == 0)
     throw InputError("the map is empty (" + std::to_string(map.width()) + " x " +
                      std::to_string(map.height()) + " px); nothing to export");
   if (!map_has_content(map))
@@ -201,7 +210,9 @@ ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::p
           write_route_strips(map, *route, staging / "strips", options.strips);
           rel.push_back("strips");
         } else {
-          write_tiles(map, staging / "tiles", options.strips);
+          LayoutRaster storage;
+          write_tiles(whole_map(map, storage, "PNG tiles (a map without a route)"),
+                      staging / "tiles", options.strips);
           rel.push_back("tiles");
         }
       } else if (f == "gif") {
@@ -216,7 +227,8 @@ ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::p
 #if MAPPRIOR_HAVE_VECTOR
         const fs::path p = staging / (options.stem + "." + f);
         VectorOptions vo;
-        write_vector(map, p, vo);
+        LayoutRaster storage;
+        write_vector(whole_map(map, storage, "--formats " + f), p, vo);
         rel.push_back(p.filename());
 #endif
       }
@@ -233,7 +245,7 @@ ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::p
                   << " KiB in " << t.seconds << " s";
     }
     if (route) {
-      write_route_geojson(*route, map.geo, staging / "route.geojson");
+      write_route_geojson(*route, map.geo(), staging / "route.geojson");
       made.emplace_back("route", "route.geojson");
       rep.route_length_m = route->length();
     }
@@ -284,13 +296,13 @@ ExportReport export_files(const fs::path& map_path, const fs::path& route_path,
     throw InputError(map_path.string() + ": the export would overwrite its input; choose another "
                      "--out directory");
   LayoutRaster map = read_geotiff(map_path);
-  if (map.empty() || !map_has_content(map))
+  if (map.empty() || !map_has_content(RasterSource(map)))
     throw InputError(map_path.string() +
                      ": the map is empty: no mapped pixel has any class set; nothing to export "
                      "- render or generate a map first");
   if (route_path.empty()) return export_map(map, nullptr, out_dir, options);
   Route route = read_route(route_path, map.geo);
-  check_route_on_map(map, route, route_path.string(), options.min_route_inside);
+  check_route_on_map(RasterSource(map), route, route_path.string(), options.min_route_inside);
   if (!map.metadata.count("route")) map.metadata["route"] = route_path.filename().string();
   return export_map(map, &route, out_dir, options);
 }

@@ -86,4 +86,9 @@ bool crs_is_geographic(const std::string& crs) {
   return s.IsGeographic();
 }
 
+void limit_gdal_cache(std::size_t bytes) {
+  install_gdal_error_handler();
+  GDALSetCacheMax64(static_cast<GIntBig>(bytes));
+}
+
 }  // namespace mapprior

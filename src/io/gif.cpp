@@ -120,8 +120,13 @@ std::vector<Rgb> gif_palette() {
 
 GifStats write_flythrough_gif(const LayoutRaster& map, const Route& route, const fs::path& path,
                               const GifOptions& o) {
+  return write_flythrough_gif(RasterSource(map), route, path, o);
+}
+
+GifStats write_flythrough_gif(const MapSource& map, const Route& route, const fs::path& path,
+                              const GifOptions& o) {
   o.check();
-  if (map.empty()) throw InputError(path.string() + ": the map is empty; no frames to draw");
+  if (map.width() == 0 || map.height() == 0) throw InputError(path.string() + ": the map is empty; no frames to draw");
   if (route.empty()) throw InputError(path.string() + ": the fly-through needs a route");
   const std::vector<double> positions = frame_positions(route.length(), o);
   const int n = o.frame_size;
@@ -162,7 +167,15 @@ GifStats write_flythrough_gif(const LayoutRaster& map, const Route& route, const
     EGifGCBToExtension(&gcb, ext);
     w.check(EGifPutExtension(w.gif, GRAPHICS_EXT_FUNC_CODE, 4, ext), "writing a frame delay");
     w.check(EGifPutImageDesc(w.gif, 0, 0, n, n, false, nullptr), "writing a frame header");
-    LayoutRaster f = bev_frame(map, route, s, o);
+    // A source on disk is read around this frame only (half its diagonal, plus a pixel).
+    LayoutRaster part;
+    if (!map.in_memory()) {
+      const Vec2 p = route.point_at(s);
+      Box2 b;
+      b.extend(p);
+      part = window_around(map, b, n * o.resolution * 0.7072 + o.resolution);
+    }
+    LayoutRaster f = bev_frame(map.in_memory() ? *map.in_memory() : part, route, s, o);
     for (int row = 0; row < n; ++row) {
       for (int col = 0; col < n; ++col) {
         const std::size_t i = static_cast<std::size_t>(row) * n + col;

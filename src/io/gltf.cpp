@@ -166,14 +166,19 @@ std::size_t append_bytes(std::vector<unsigned char>* buf, const std::vector<T>& 
 }  // namespace
 
 GltfStats write_glb(const LayoutRaster& raster, const fs::path& path, const GltfOptions& options) {
+  return write_glb(RasterSource(raster), path, options);
+}
+
+GltfStats write_glb(const MapSource& source, const fs::path& path, const GltfOptions& options) {
   options.check();
-  if (raster.empty())
+  if (source.width() == 0 || source.height() == 0)
     throw InputError(path.string() + ": the layout raster is empty (0 x 0 pixels); nothing to mesh");
-  const double res = raster.geo.resolution;
-  const int W = raster.width(), H = raster.height();
+  const GeoReference& geo = source.geo();
+  const double res = geo.resolution;
+  const int W = source.width(), H = source.height();
   const int tile_px = std::max(1, static_cast<int>(std::lround(options.tile_size / res)));
   const double tol_px = options.simplify_tolerance / res;
-  const std::uint8_t* valid = raster.valid().empty() ? nullptr : raster.valid().data();
+  const LayoutRaster* whole = source.in_memory();
 
   tinygltf::Model model;
   model.asset.version = "2.0";
@@ -183,13 +188,13 @@ GltfStats write_glb(const LayoutRaster& raster, const fs::path& path, const Gltf
     info["axes"] = tinygltf::Value(std::string("x = east, y = up, z = -north (south); metres"));
     info["frame"] = tinygltf::Value(std::string(
         "local metric frame of the raster; node translations are tile north-west corners"));
-    info["crs"] = tinygltf::Value(raster.geo.crs);
+    info["crs"] = tinygltf::Value(geo.crs);
     info["crs_offset"] = tinygltf::Value(tinygltf::Value::Array{
-        tinygltf::Value(raster.geo.crs_offset.x()), tinygltf::Value(raster.geo.crs_offset.y())});
+        tinygltf::Value(geo.crs_offset.x()), tinygltf::Value(geo.crs_offset.y())});
     info["resolution_m"] = tinygltf::Value(res);
     info["tile_size_m"] = tinygltf::Value(tile_px * res);
     info["raster_origin"] = tinygltf::Value(tinygltf::Value::Array{
-        tinygltf::Value(raster.geo.origin_x), tinygltf::Value(raster.geo.origin_y)});
+        tinygltf::Value(geo.origin_x), tinygltf::Value(geo.origin_y)});
     tinygltf::Value::Object extras;
     extras["mapprior"] = tinygltf::Value(info);
     model.asset.extras = tinygltf::Value(extras);
@@ -223,10 +228,19 @@ GltfStats write_glb(const LayoutRaster& raster, const fs::path& path, const Gltf
       const int w = std::min(tile_px, W - x0), h = std::min(tile_px, H - y0);
       const std::array<bool, 4> open{tx > 0, x0 + w < W, ty > 0, y0 + h < H};
       std::vector<std::pair<int, PendingAccessors>> prims;
+      // In memory: the tile in place (stride W); on disk: the tile read alone (stride w).
+      LayoutRaster part;
+      if (!whole) {
+        if (!source.may_have_data(x0, y0, w, h)) continue;
+        part = source.window(x0, y0, w, h);
+      }
+      const LayoutRaster& r = whole ? *whole : part;
+      const std::size_t off = whole ? static_cast<std::size_t>(y0) * W + x0 : 0;
+      const int stride = whole ? W : w;
+      const std::uint8_t* valid = r.valid().empty() ? nullptr : r.valid().data() + off;
       for (int c = 0; c < kNumClasses; ++c) {
-        const std::size_t off = static_cast<std::size_t>(y0) * W + x0;
-        MaskRegions regions = trace_regions(raster.plane(c) + off, w, h, W, options.threshold,
-                                            valid ? valid + off : nullptr, W);
+        MaskRegions regions = trace_regions(r.plane(c) + off, w, h, stride, options.threshold,
+                                            valid, stride);
         if (regions.polygons.empty()) continue;
         MeshBuffer mesh;
         const double height = class_height(c, options);
@@ -275,7 +289,7 @@ GltfStats write_glb(const LayoutRaster& raster, const fs::path& path, const Gltf
       if (prims.empty()) continue;
       tinygltf::Node node;
       node.name = "tile_" + std::to_string(ty) + "_" + std::to_string(tx);
-      Vec2 nw = raster.geo.pixel_to_world(x0, y0);
+      Vec2 nw = geo.pixel_to_world(x0, y0);
       node.translation = {nw.x(), 0.0, -nw.y()};
       tinygltf::Value::Object ex;
       ex["pixel_window"] = tinygltf::Value(tinygltf::Value::Array{

@@ -90,4 +90,42 @@ void write_overview_png(const LayoutRaster& raster, const fs::path& path, int ma
   write_png(small, path);
 }
 
+void write_overview_png(const MapSource& map, const fs::path& path, int max_side) {
+  if (const LayoutRaster* whole = map.in_memory()) return write_overview_png(*whole, path, max_side);
+  if (map.width() == 0 || map.height() == 0)
+    throw InputError(path.string() + ": the raster is empty; nothing to draw");
+  if (max_side < 1)
+    throw InputError("overview size " + std::to_string(max_side) + " px must be at least 1");
+  // A whole-pixel reduction factor, so blocks of 256 * f map pixels become 256 overview pixels.
+  const int longest = std::max(map.width(), map.height());
+  const int f = std::max(1, (longest + max_side - 1) / max_side);
+  RgbImage out;
+  out.width = (map.width() + f - 1) / f;
+  out.height = (map.height() + f - 1) / f;
+  out.rgb.resize(static_cast<std::size_t>(out.width) * out.height * 3);
+  const Rgb nd = nodata_color();
+  for (std::size_t i = 0; i < out.rgb.size(); i += 3) {
+    out.rgb[i] = nd.r;
+    out.rgb[i + 1] = nd.g;
+    out.rgb[i + 2] = nd.b;
+  }
+  const int block = 256 * f;
+  for (int y0 = 0; y0 < map.height(); y0 += block)
+    for (int x0 = 0; x0 < map.width(); x0 += block) {
+      const int bw = std::min(block, map.width() - x0), bh = std::min(block, map.height() - y0);
+      if (!map.may_have_data(x0, y0, bw, bh)) continue;
+      RgbImage full = colorize(map.window(x0, y0, bw, bh));
+      const int ow = std::min((bw + f - 1) / f, out.width - x0 / f);
+      const int oh = std::min((bh + f - 1) / f, out.height - y0 / f);
+      cv::Mat src(full.height, full.width, CV_8UC3, full.rgb.data());
+      cv::Mat dst(out.height, out.width, CV_8UC3, out.rgb.data());
+      cv::Mat roi = dst(cv::Rect(x0 / f, y0 / f, ow, oh));
+      if (f == 1)
+        src.copyTo(roi);
+      else
+        cv::resize(src, roi, roi.size(), 0, 0, cv::INTER_AREA);
+    }
+  write_png(out, path);
+}
+
 }  // namespace mapprior

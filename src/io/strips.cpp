@@ -119,6 +119,11 @@ LayoutRaster straighten(const LayoutRaster& map, const Route& route, double s0, 
 
 std::vector<fs::path> write_route_strips(const LayoutRaster& map, const Route& route,
                                          const fs::path& dir, const StripOptions& o) {
+  return write_route_strips(RasterSource(map), route, dir, o);
+}
+
+std::vector<fs::path> write_route_strips(const MapSource& map, const Route& route,
+                                         const fs::path& dir, const StripOptions& o) {
   o.check();
   if (route.empty()) throw InputError("PNG strips need a route with at least 2 points");
   fs::create_directories(dir);
@@ -127,7 +132,11 @@ std::vector<fs::path> write_route_strips(const LayoutRaster& map, const Route& r
   const int n = std::max(1, static_cast<int>(std::ceil(len / o.strip_length - 1e-9)));
   for (int k = 0; k < n; ++k) {
     const double s0 = k * o.strip_length, s1 = std::min(len, s0 + o.strip_length);
-    LayoutRaster view = straighten(map, route, s0, s1, o);
+    // A source on disk is read around this strip only.
+    LayoutRaster part;
+    if (!map.in_memory())
+      part = window_around(map, route_piece_box(route, s0, s1), o.half_width + 2 * o.resolution);
+    LayoutRaster view = straighten(map.in_memory() ? *map.in_memory() : part, route, s0, s1, o);
     std::vector<std::pair<int, std::string>> ticks;  // every 100 m, labelled every 500 m
     for (double s = std::ceil(s0 / 100.0) * 100.0; s <= s1 + 1e-9; s += 100.0) {
       const int x = static_cast<int>(std::lround((s - s0) / o.resolution));

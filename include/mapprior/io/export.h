@@ -70,6 +70,10 @@ struct ExportReport {
 // written. On any error nothing new is left in out_dir.
 ExportReport export_map(const LayoutRaster& map, const Route* route, const fs::path& out_dir,
                         const ExportOptions& options);
+// The same from any MapSource: a map on disk (MapSpool, GeoTiffSource) is read a window at a
+// time, so memory stays bounded; tiles without a route and vector formats read it whole.
+ExportReport export_map(const MapSource& map, const Route* route, const fs::path& out_dir,
+                        const ExportOptions& options);
 
 // About how many bytes export_map writes for a map of `mapped_px` mapped pixels (an upper
 // estimate from measured outputs: compressed rasters and meshes of road layouts, a GIF frame

@@ -6,6 +6,7 @@
 //   gdal_clear_error();
 //   if (!dataset) throw_gdal_error<OutputError>(path.string() + ": cannot create GeoTIFF");
 //   std::string wkt = crs_to_wkt("EPSG:25833");   // InputError when GDAL cannot parse it
+#include <cstddef>
 #include <string>
 
 #include "mapprior/core/error.h"
@@ -32,6 +33,9 @@ template <typename E>
 std::string crs_to_wkt(const std::string& user_input);
 // True when two CRS strings describe the same CRS (OSRIsSame); false when either is empty.
 bool same_crs(const std::string& a, const std::string& b);
+// Caps GDAL's block cache (default: 5% of RAM), so reading and writing large tiled files
+// keeps a bounded footprint.
+void limit_gdal_cache(std::size_t bytes);
 // True when the CRS is geographic (degrees), e.g. EPSG:4326.
 bool crs_is_geographic(const std::string& crs);
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/map_source.h"
 
 namespace mapprior {
 
@@ -38,6 +39,9 @@ struct GeoTiffOptions {
 // Writes raster.metadata as GDAL metadata tags (model, seed, route, version ...), band
 // descriptions = class names, CRS and geotransform from raster.geo. Throws OutputError.
 void write_geotiff(const LayoutRaster& raster, const fs::path& path,
+                   const GeoTiffOptions& options = {});
+// The same from any MapSource, a block at a time; blocks the source has no data in stay sparse.
+void write_geotiff(const MapSource& raster, const fs::path& path,
                    const GeoTiffOptions& options = {});
 
 // Paths written by write_geotiff with options.separate: <dir>/<stem>_<class>.tif, in class order.

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/map_source.h"
 #include "mapprior/core/route.h"
 
 namespace mapprior {
@@ -45,6 +46,8 @@ LayoutRaster bev_frame(const LayoutRaster& map, const Route& route, double s,
 std::vector<Rgb> gif_palette();
 
 GifStats write_flythrough_gif(const LayoutRaster& map, const Route& route, const fs::path& path,
+                              const GifOptions& options = {});
+GifStats write_flythrough_gif(const MapSource& map, const Route& route, const fs::path& path,
                               const GifOptions& options = {});
 
 }  // namespace mapprior

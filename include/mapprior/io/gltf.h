@@ -24,6 +24,7 @@
 
 #include "mapprior/core/classes.h"
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/map_source.h"
 
 namespace mapprior {
 
@@ -58,6 +59,9 @@ struct GltfStats {
 // Writes the .glb atomically (temp file + rename). Throws InputError for an empty raster or bad
 // options, OutputError when the file cannot be written.
 GltfStats write_glb(const LayoutRaster& raster, const fs::path& path,
+                    const GltfOptions& options = {});
+// The same from any MapSource, reading one tile at a time.
+GltfStats write_glb(const MapSource& raster, const fs::path& path,
                     const GltfOptions& options = {});
 
 }  // namespace mapprior

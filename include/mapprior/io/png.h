@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/map_source.h"
 
 namespace mapprior {
 
@@ -29,5 +30,7 @@ RgbImage colorize(const LayoutRaster& raster);
 void write_png(const RgbImage& image, const fs::path& path);
 // Colourises and downsamples (area-averaged colours) so the longer side is <= max_side pixels.
 void write_overview_png(const LayoutRaster& raster, const fs::path& path, int max_side = 4096);
+// The same from any MapSource, a block at a time (a whole-pixel reduction factor).
+void write_overview_png(const MapSource& map, const fs::path& path, int max_side = 4096);
 
 }  // namespace mapprior

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "mapprior/core/layout_raster.h"
+#include "mapprior/core/map_source.h"
 #include "mapprior/core/route.h"
 
 namespace mapprior {
@@ -36,6 +37,8 @@ LayoutRaster straighten(const LayoutRaster& map, const Route& route, double s0, 
 
 // Writes strip_000.png, strip_001.png ... (the last one shorter) into dir; returns the paths.
 std::vector<fs::path> write_route_strips(const LayoutRaster& map, const Route& route,
+                                         const fs::path& dir, const StripOptions& options = {});
+std::vector<fs::path> write_route_strips(const MapSource& map, const Route& route,
                                          const fs::path& dir, const StripOptions& options = {});
 // Writes tile_r<row>_c<col>.png for every tile with a mapped pixel; returns the paths.
 std::vector<fs::path> write_tiles(const LayoutRaster& map, const fs::path& dir,
