@@ -4,10 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <set>
 
 #include "mapprior/core/error.h"
 #include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
+#include "mapprior/core/map_source.h"
 #include "mapprior/core/procedural_route.h"
 #include "mapprior/core/progress.h"
 #include "mapprior/core/sketch.h"
@@ -631,18 +633,14 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
     hi = {std::max(hi.col, c.col), std::max(hi.row, c.row)};
   }
   const int core = opt.tile - 2 * opt.margin, m = opt.margin, T = opt.tile;
-  const int C = prior_->config().in_channels;
-  std::vector<std::pair<std::int64_t, std::int64_t>> tiles;
-  for (std::int64_t r0 = lo.row; r0 <= hi.row; r0 += core)
-    for (std::int64_t c0 = lo.col; c0 <= hi.col; c0 += core) {
-      bool any = false;
-      for (int r = 0; r < core && !any; ++r)
-        for (int c = 0; c < core && !any; ++c) any = strip.mask.known(c0 + c, r0 + r);
-      if (any) tiles.emplace_back(c0, r0);
-    }
-  Progress bar("decoding", tiles.size(), "tiles");
+  // The tiles holding a strip token, from the strip itself (not a scan of its bounding box,
+  // which grows with the square of a long route), in row-major order.
+  std::set<std::pair<std::int64_t, std::int64_t>> tile_set;  // (row0, col0)
+  for (const auto& c : strip.order)
+    tile_set.emplace(lo.row + (c.row - lo.row) / core * core, lo.col + (c.col - lo.col) / core * core);
+  Progress bar("decoding", tile_set.size(), "tiles");
   auto idx = torch::empty({1, T, T}, torch::kLong);
-  for (auto [c0, r0] : tiles) {
+  for (auto [r0, c0] : tile_set) {
     auto a = idx.accessor<long, 3>();
     for (int r = 0; r < T; ++r)
       for (int c = 0; c < T; ++c) {
@@ -661,7 +659,6 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
                     .slice(2, m * ppt_, (m + tile.cols) * ppt_);
     auto bytes = (crop > 0).to(torch::kUInt8).mul_(255).contiguous();
     tile.layers.assign(bytes.data_ptr<std::uint8_t>(), bytes.data_ptr<std::uint8_t>() + bytes.numel());
-    (void)C;
     sink(tile);
     bar.tick();
     if (interrupted()) throw Interrupted("interrupted while decoding; nothing was written");
@@ -669,60 +666,66 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
   bar.finish();
 }
 
-LayoutRaster FrontierSampler::decode(const TokenCanvas& canvas, const Route& route,
-                                     const FrontierOptions& opt) {
+FrontierSampler::MapExtent FrontierSampler::map_extent(const Route& route,
+                                                       const FrontierOptions& opt) const {
   const double t = token_size();
   TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
-  TokenCoord lo = strip.order[0], hi = strip.order[0];
+  MapExtent e;
+  e.lo = e.hi = strip.order.at(0);
   for (const auto& c : strip.order) {
-    lo = {std::min(lo.col, c.col), std::min(lo.row, c.row)};
-    hi = {std::max(hi.col, c.col), std::max(hi.row, c.row)};
+    e.lo = {std::min(e.lo.col, c.col), std::min(e.lo.row, c.row)};
+    e.hi = {std::max(e.hi.col, c.col), std::max(e.hi.row, c.row)};
   }
-  const long W = (hi.col - lo.col + 1) * ppt_, H = (hi.row - lo.row + 1) * ppt_;
-  if (W * H > 2'000'000'000L / kNumClasses)
+  const std::int64_t W = (e.hi.col - e.lo.col + 1) * ppt_, H = (e.hi.row - e.lo.row + 1) * ppt_;
+  if (W > std::numeric_limits<int>::max() || H > std::numeric_limits<int>::max())
     throw InputError("the route's bounding box (" + std::to_string(W) + " x " + std::to_string(H) +
-                     " px) is too large for one raster; use a shorter or straighter route");
-  LayoutRaster out(static_cast<int>(W), static_cast<int>(H),
-                   GeoReference::local(static_cast<double>(lo.col) * t, -static_cast<double>(lo.row) * t));
-  // Mapped pixels: centre within width / 2 of the route. Segments are cut into pieces of at most
-  // 16 m so each piece scans only the pixels near it.
-  auto& valid = out.valid();
-  valid.assign(out.plane_size(), 0);
-  const double h = opt.width / 2, res = out.geo.resolution;
-  const auto& pts = route.points();
-  for (std::size_t i = 0; i + 1 < pts.size(); ++i) {
-    const Vec2 p0 = pts[i], p1 = pts[i + 1];
-    const int pieces = std::max(1, static_cast<int>(std::ceil((p1 - p0).norm() / 16.0)));
-    for (int k = 0; k < pieces; ++k) {
-      const Vec2 a = p0 + (p1 - p0) * (static_cast<double>(k) / pieces);
-      const Vec2 b = p0 + (p1 - p0) * (static_cast<double>(k + 1) / pieces);
-      const Vec2 ab = b - a;
-      const double len2 = ab.squaredNorm();
-      auto pa = out.geo.world_to_pixel(std::min(a.x(), b.x()) - h, std::max(a.y(), b.y()) + h);
-      auto pb = out.geo.world_to_pixel(std::max(a.x(), b.x()) + h, std::min(a.y(), b.y()) - h);
-      const long c0 = std::max(0L, static_cast<long>(std::floor(pa.x())));
-      const long r0 = std::max(0L, static_cast<long>(std::floor(pa.y())));
-      const long c1 = std::min(W - 1, static_cast<long>(std::floor(pb.x())));
-      const long r1 = std::min(H - 1, static_cast<long>(std::floor(pb.y())));
-      for (long r = r0; r <= r1; ++r)
-        for (long c = c0; c <= c1; ++c) {
-          const Vec2 q(out.geo.origin_x + (c + 0.5) * res, out.geo.origin_y - (r + 0.5) * res);
-          const double u = len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-          if ((q - (a + ab * u)).squaredNorm() <= h * h) valid[static_cast<std::size_t>(r) * W + c] = 1;
-        }
-    }
-  }
-  decode_tiles(canvas, strip, opt, [&](const DecodedTile& tile) {
-    const int tw = tile.cols * ppt_, th = tile.rows * ppt_;
-    const long x0 = (tile.col0 - lo.col) * ppt_, y0 = (tile.row0 - lo.row) * ppt_;
+                     " px) is over 2^31 px a side; use a shorter or straighter route");
+  e.width = static_cast<int>(W);
+  e.height = static_cast<int>(H);
+  e.geo = GeoReference::local(static_cast<double>(e.lo.col) * t, -static_cast<double>(e.lo.row) * t);
+  return e;
+}
+
+void FrontierSampler::decode_to(const TokenCanvas& canvas, const Route& route,
+                                const FrontierOptions& opt,
+                                const std::function<void(int x0, int y0, LayoutRaster& tile)>& sink) {
+  const double t = token_size();
+  const MapExtent e = map_extent(route, opt);
+  TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
+  const StripMask band(route, opt.width);
+  decode_tiles(canvas, strip, opt, [&](const DecodedTile& d) {
+    const int tw = d.cols * ppt_, th = d.rows * ppt_;
+    const int x0 = static_cast<int>((d.col0 - e.lo.col) * ppt_);
+    const int y0 = static_cast<int>((d.row0 - e.lo.row) * ppt_);
+    LayoutRaster tile(tw, th, GeoReference::local(static_cast<double>(d.col0) * t,
+                                                  -static_cast<double>(d.row0) * t));
+    std::copy(d.layers.begin(), d.layers.end(), tile.data().begin());
+    band.apply(tile);
     for (int c = 0; c < kNumClasses; ++c)
-      for (int r = 0; r < th; ++r) {
-        const std::uint8_t* src = tile.layers.data() + (static_cast<std::size_t>(c) * th + r) * tw;
-        for (int x = 0; x < tw; ++x) {
-          std::size_t i = static_cast<std::size_t>(y0 + r) * W + (x0 + x);
-          if (valid[i]) out.plane(c)[i] = src[x];
-        }
-      }
+      for (std::size_t i = 0; i < tile.plane_size(); ++i)
+        if (!tile.valid()[i]) tile.plane(c)[i] = 0;
+    sink(x0, y0, tile);
+  });
+}
+
+LayoutRaster FrontierSampler::decode(const TokenCanvas& canvas, const Route& route,
+                                     const FrontierOptions& opt) {
+  const MapExtent e = map_extent(route, opt);
+  if (static_cast<double>(e.width) * e.height > 2e9 / kNumClasses)
+    throw InputError("the route's bounding box (" + std::to_string(e.width) + " x " +
+                     std::to_string(e.height) +
+                     " px) is too large for one raster; use a shorter or straighter route");
+  LayoutRaster out(e.width, e.height, e.geo);
+  out.valid().assign(out.plane_size(), 0);
+  decode_to(canvas, route, opt, [&](int x0, int y0, LayoutRaster& tile) {
+    const int tw = tile.width(), th = tile.height();
+    for (int r = 0; r < th; ++r) {
+      const std::size_t dst = static_cast<std::size_t>(y0 + r) * e.width + x0;
+      const std::size_t src = static_cast<std::size_t>(r) * tw;
+      for (int c = 0; c < kNumClasses; ++c)
+        std::copy_n(tile.plane(c) + src, tw, out.plane(c) + dst);
+      std::copy_n(tile.valid().data() + src, tw, out.valid().data() + dst);
+    }
   });
   return out;
 }

@@ -466,8 +466,6 @@ std::vector<Case> catalogue() {
       // generate
       {"generate", "--length 1000000km (10^6 km)", none,
        "generate --length 1000000km --route straight --out {T}/out", 3, {"--length", "limit"}},
-      {"generate", "--length 900km --width 96 (raster too large)", none,
-       "generate --length 900km --route straight --out {T}/out", 3, {"too large"}},
       {"generate", "truncated route GeoJSON",
        [](const fs::path& t) { write(t / "r.geojson", "{\"type\":\"LineString\",\"coordinates\":[[0,0],[1"); },
        "generate --route {T}/r.geojson --out {T}/out", 3, {"{T}/r.geojson", "not valid json"}},

@@ -21,6 +21,8 @@
 #include "mapprior/core/threads.h"
 #include "mapprior/core/version.h"
 #include "mapprior/io/export.h"
+#include "mapprior/io/gdal_util.h"
+#include "mapprior/io/map_spool.h"
 #include "mapprior/io/route_io.h"
 #ifdef MAPPRIOR_HAVE_MODEL
 #include "mapprior/model/checkpoint.h"
@@ -80,29 +82,18 @@ GeoReference geo_from_origin(const std::string& origin) {
 }
 
 #ifdef MAPPRIOR_HAVE_MODEL
-// Before any model is loaded: the map raster must fit in memory (the decoder's bound, here from
-// the route's bounding box) and its exports on the disk.
+// Before any model is loaded: the exports must fit on the disk.
 void check_generate_resources(const Route& route, double width, const fs::path& out,
                               const ExportOptions& eo) {
-  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
-  for (const auto& p : route.points()) {
-    x0 = std::min(x0, p.x());
-    y0 = std::min(y0, p.y());
-    x1 = std::max(x1, p.x());
-    y1 = std::max(y1, p.y());
-  }
-  const double pad = std::max(0.0, width) / 2 + 16.0;  // the strip and two 8 m tokens
+  // The map streams to disk a tile at a time (MapSpool), so memory is not bounded by the
+  // route's bounding box; GeoTIFF's 2^31 px a side is beyond kMaxRouteLength.
   const double res = kMetersPerPixel;
-  const double w_px = (x1 - x0 + 2 * pad) / res, h_px = (y1 - y0 + 2 * pad) / res;
-  if (!(w_px * h_px <= 2e9 / kNumClasses))
-    throw InputError("the route's bounding box (about " + std::to_string(static_cast<long>(w_px)) +
-                     " x " + std::to_string(static_cast<long>(h_px)) +
-                     " px) is too large for one raster (2 GB); use a shorter or straighter route "
-                     "or a smaller --width");
   const double mapped_px = route.length() / res * std::max(0.0, width) / res;
   char what[64];
   std::snprintf(what, sizeof what, "the outputs of a %.1f km map", route.length() / 1000);
-  require_free_space(out, estimate_export_bytes(mapped_px, true, eo), what);
+  // Plus the spool the exports are read from (DEFLATE level 1: a little over the GeoTIFF).
+  require_free_space(out, estimate_export_bytes(mapped_px, true, eo) +
+                              static_cast<std::uint64_t>(0.3 * mapped_px), what);
 }
 
 void require_model(const std::string& path, const char* what, const char* train) {
@@ -252,22 +243,38 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   TokenCanvas canvas;
   FrontierStats st = fs.sample(route, canvas, frontier);
   timings["sampling_s"] = since(t);
+  // Decoded tiles stream into a sparse tiled GeoTIFF beside the outputs (removed at the end),
+  // and every export reads it back a window at a time: memory grows with the route, not with
+  // its bounding box.
   t = Clock::now();
-  LayoutRaster map = fs.decode(canvas, route, a.frontier);
-  timings["decoding_s"] = since(t);
-  map.geo.crs = geo.crs;
-  map.geo.crs_offset = geo.crs_offset;
+  limit_gdal_cache(256u << 20);
+  const FrontierSampler::MapExtent extent = fs.map_extent(route, a.frontier);
+  GeoReference map_geo = extent.geo;
+  map_geo.crs = geo.crs;
+  map_geo.crs_offset = geo.crs_offset;
+  AtomicFile spool_file(fs::path(a.out) / "map.spool.tif");  // never committed: a temporary
+  std::map<std::string, std::string> tags;
   // Only deterministic values: the same seed, models and route give byte-identical files.
-  map.metadata["MAPPRIOR_PRIOR_ID"] = prior_id;
-  map.metadata["MAPPRIOR_SAMPLER_ID"] = sampler_id;
-  map.metadata["MAPPRIOR_MODE"] = frontier.follow_route ? "follow-route" : "unconditional";
-  map.metadata["MAPPRIOR_SEED"] = std::to_string(a.frontier.seed);
-  map.metadata["MAPPRIOR_ROUTE"] = route_kind == "file" ? fs::path(a.route).filename().string() : route_kind;
-  map.metadata["MAPPRIOR_LENGTH_M"] = std::to_string(route.length());
+  tags["MAPPRIOR_PRIOR_ID"] = prior_id;
+  tags["MAPPRIOR_SAMPLER_ID"] = sampler_id;
+  tags["MAPPRIOR_MODE"] = frontier.follow_route ? "follow-route" : "unconditional";
+  tags["MAPPRIOR_SEED"] = std::to_string(a.frontier.seed);
+  tags["MAPPRIOR_ROUTE"] = route_kind == "file" ? fs::path(a.route).filename().string() : route_kind;
+  tags["MAPPRIOR_LENGTH_M"] = std::to_string(route.length());
   // The map's origin lies on the token grid: seams (tile and window borders) fall on multiples
   // of this many pixels (eval realism's seam score reads it).
-  map.metadata["MAPPRIOR_TOKEN_PX"] = std::to_string(fs.pixels_per_token());
-  map.metadata["MAPPRIOR_TILE_TOKENS"] = std::to_string(a.frontier.tile);
+  tags["MAPPRIOR_TOKEN_PX"] = std::to_string(fs.pixels_per_token());
+  tags["MAPPRIOR_TILE_TOKENS"] = std::to_string(a.frontier.tile);
+  {
+    MapSpool spool(spool_file.temp_path(), extent.width, extent.height, map_geo,
+                   (a.frontier.tile - 2 * a.frontier.margin) * fs.pixels_per_token());
+    spool.set_metadata(tags);
+    fs.decode_to(canvas, route, a.frontier,
+                 [&](int x0, int y0, LayoutRaster& tile) { spool.write(x0, y0, tile); });
+    spool.close();
+  }
+  const GeoTiffSource map(spool_file.temp_path());
+  timings["decoding_s"] = since(t);
 
   t = Clock::now();
   ExportReport rep = export_map(map, &route, a.out, eo);
@@ -314,7 +321,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      {"canvas_chunks", canvas.chunk_count()},
                      {"canvas_bytes", canvas.memory_bytes()}};
   run["map"] = {{"width_px", map.width()}, {"height_px", map.height()},
-                {"resolution_m", map.geo.resolution},
+                {"resolution_m", map.geo().resolution},
                 // The route-following check: share of the centre line on drivable area.
                 {"route_on_drivable",
                  route_on_class_fraction(map, route, static_cast<int>(LayoutClass::kDrivable))}};

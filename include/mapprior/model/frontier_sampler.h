@@ -151,6 +151,18 @@ class FrontierSampler {
   // world origin at token (0, 0)'s north-west corner); pixels whose centre is more than
   // width / 2 from the route are nodata.
   LayoutRaster decode(const TokenCanvas& canvas, const Route& route, const FrontierOptions& opt);
+  // The raster decode() fills, without allocating it: size and georeference. InputError when a
+  // side is over 2^31 - 1 px.
+  struct MapExtent {
+    int width = 0, height = 0;
+    GeoReference geo;
+    TokenCoord lo, hi;  // token rectangle
+  };
+  MapExtent map_extent(const Route& route, const FrontierOptions& opt) const;
+  // decode() a tile at a time, for maps too large for memory: each tile as a georeferenced
+  // raster with the strip's nodata mask, and its pixel offset in map_extent()'s raster.
+  void decode_to(const TokenCanvas& canvas, const Route& route, const FrontierOptions& opt,
+                 const std::function<void(int x0, int y0, LayoutRaster& tile)>& sink);
   std::int32_t empty_code() const { return empty_code_; }
   // The code statistics that route following uses (FrontierOptions::follow_route).
   void set_route_guide(RouteGuide guide) { guide_ = std::move(guide); }
