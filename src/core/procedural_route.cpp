@@ -93,7 +93,7 @@ double parse_length(const std::string& text) {
   if (v * scale > kMaxRouteLength)
     throw InputError("--length '" + text + "': more than the limit of " +
                      std::to_string(static_cast<long>(kMaxRouteLength / 1000)) +
-                     " km (the map is one raster in memory); generate it in pieces");
+                     " km (days of sampling on a CPU); generate it in pieces");
   return v * scale;
 }
 

@@ -129,7 +129,6 @@ TEST(MapSpool, TilesReadBackExactlyAndEmptyBlocksStaySparse) {
   EXPECT_TRUE(src.may_have_data(240, 256, 16, 16));
   // Through write_geotiff and read_geotiff, a map on disk is the same map.
   write_geotiff(src, tmp / "copy.tif");
-
   expect_same(read_geotiff(tmp / "copy.tif"), m);
   // Tiles outside the map are refused.
   MapSpool bad(tmp / "bad.tif", 64, 64, m.geo, 64);
