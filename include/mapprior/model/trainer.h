@@ -38,7 +38,8 @@ struct PriorTrainOptions {
   // the ids of the priors whose codes they share ("code_ids", prior_code_ids()).
   fs::path init;
   bool decoder_only = false;
-  // constant, or cosine: lr falls to lr * lr_min_ratio at --steps (needs --steps).
+  // constant, or cosine: lr falls to lr * lr_min_ratio at --steps (needs --steps). The schedule
+  // is computed from the step, so a resumed run continues it when given the same options.
   std::string lr_schedule = "constant";
   double lr_min_ratio = 0.05;
 
