@@ -266,8 +266,11 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   tags["MAPPRIOR_TOKEN_PX"] = std::to_string(fs.pixels_per_token());
   tags["MAPPRIOR_TILE_TOKENS"] = std::to_string(a.frontier.tile);
   {
+    // One spool block per decoded tile when that is a valid TIFF tile (a multiple of 16 px,
+    // as with the shipped prior: 192 px); otherwise GDAL merges partial blocks in its cache.
+    const int tile_px = (a.frontier.tile - 2 * a.frontier.margin) * fs.pixels_per_token();
     MapSpool spool(spool_file.temp_path(), extent.width, extent.height, map_geo,
-                   (a.frontier.tile - 2 * a.frontier.margin) * fs.pixels_per_token());
+                   tile_px % 16 == 0 ? tile_px : 256);
     spool.set_metadata(tags);
     fs.decode_to(canvas, route, a.frontier,
                  [&](int x0, int y0, LayoutRaster& tile) { spool.write(x0, y0, tile); });
