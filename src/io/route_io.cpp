@@ -237,19 +237,4 @@ void write_route_geojson(const Route& route, const GeoReference& geo, const fs::
   write_file_atomic(path, fc.dump(1) + "\n");
 }
 
-double route_fraction_inside(const Route& route, const LayoutRaster& raster) {
-  if (route.empty() || raster.empty()) return 0.0;
-  const int n = std::max(2, static_cast<int>(std::ceil(route.length())) + 1);
-  int inside = 0;
-  for (int k = 0; k < n; ++k) {
-    Vec2 p = route.point_at(route.length() * k / (n - 1));
-    Eigen::Vector2d px = raster.geo.world_to_pixel(p.x(), p.y());
-    int col = static_cast<int>(std::floor(px.x())), row = static_cast<int>(std::floor(px.y()));
-    if (col >= 0 && row >= 0 && col < raster.width() && row < raster.height() &&
-        raster.is_valid(row, col))
-      ++inside;
-  }
-  return static_cast<double>(inside) / n;
-}
-
 }  // namespace mapprior

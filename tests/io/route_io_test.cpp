@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "mapprior/core/error.h"
+#include "mapprior/core/map_source.h"
 #include "mapprior_test/test_paths.h"
 
 using namespace mapprior;
@@ -114,11 +115,13 @@ TEST(RouteIo, NumberOverflowIsAnInputError) {
             std::string::npos);
 }
 
+// The share of a route on the map's mapped area (what export checks before it draws).
 TEST(RouteIo, FractionInside) {
   LayoutRaster m(200, 200, GeoReference::local(0, 100));  // 100 m square
-  EXPECT_NEAR(route_fraction_inside(Route({{10, 50}, {90, 50}}), m), 1.0, 1e-9);
-  EXPECT_NEAR(route_fraction_inside(Route({{500, 50}, {600, 50}}), m), 0.0, 1e-9);
-  EXPECT_NEAR(route_fraction_inside(Route({{50, 50}, {150, 50}}), m), 0.5, 0.02);
+  const RasterSource src(m);
+  EXPECT_NEAR(route_on_class_fraction(src, Route({{10, 50}, {90, 50}}), -1, 1.0), 1.0, 1e-9);
+  EXPECT_NEAR(route_on_class_fraction(src, Route({{500, 50}, {600, 50}}), -1, 1.0), 0.0, 1e-9);
+  EXPECT_NEAR(route_on_class_fraction(src, Route({{50, 50}, {150, 50}}), -1, 1.0), 0.5, 0.02);
 }
 
 // Issue 7: a GeoJSON's CRS name goes to GDAL with file and network access off. Before, a name

@@ -33,7 +33,4 @@ Route read_route(const fs::path& path, const GeoReference& geo);
 // (RFC 7946) when the raster has a CRS, else local metres. Properties: length_m.
 void write_route_geojson(const Route& route, const GeoReference& geo, const fs::path& path);
 
-// Fraction of route length (sampled every metre) that lies inside the raster's mapped area.
-double route_fraction_inside(const Route& route, const LayoutRaster& raster);
-
 }  // namespace mapprior
