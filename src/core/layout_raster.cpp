@@ -1,11 +1,11 @@
 #include "mapprior/core/layout_raster.h"
 
-#include <cmath>
-
-#include "mapprior/core/route.h"
-
 #include <algorithm>
+#include <cmath>
 #include <stdexcept>
+
+#include "mapprior/core/map_source.h"
+#include "mapprior/core/route.h"
 
 namespace mapprior {
 
@@ -60,19 +60,7 @@ double LayoutRaster::class_fraction(int c) const {
 
 double route_on_class_fraction(const LayoutRaster& map, const Route& route, int cls,
                                double spacing) {
-  if (route.empty() || !(spacing > 0)) return 0.0;
-  const double L = route.length();
-  const long n = std::max(1L, static_cast<long>(std::ceil(L / spacing)));
-  long on = 0;
-  for (long i = 0; i < n; ++i) {
-    const Vec2 p = route.point_at((static_cast<double>(i) + 0.5) * L / n);
-    const Eigen::Vector2d px = map.geo.world_to_pixel(p.x(), p.y());
-    const long c = static_cast<long>(std::floor(px.x())), r = static_cast<long>(std::floor(px.y()));
-    if (c < 0 || r < 0 || c >= map.width() || r >= map.height()) continue;
-    if (!map.is_valid(static_cast<int>(r), static_cast<int>(c))) continue;
-    on += map.at(cls, static_cast<int>(r), static_cast<int>(c)) >= 128;
-  }
-  return static_cast<double>(on) / static_cast<double>(n);
+  return route_on_class_fraction(RasterSource(map), route, cls, spacing);
 }
 
 }  // namespace mapprior
