@@ -25,6 +25,13 @@ LayoutRaster window_around(const MapSource& map, const Box2& world, double pad) 
   return map.window(x0, y0, std::max(1, x1 - x0), std::max(1, y1 - y0));
 }
 
+const LayoutRaster& view_around(const MapSource& map, const Box2& world, double pad,
+                                LayoutRaster& storage) {
+  if (const LayoutRaster* whole = map.in_memory()) return *whole;
+  storage = window_around(map, world, pad);
+  return storage;
+}
+
 Box2 route_piece_box(const Route& route, double s0, double s1) {
   Box2 b;
   s0 = std::clamp(s0, 0.0, route.length());

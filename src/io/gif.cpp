@@ -168,14 +168,11 @@ GifStats write_flythrough_gif(const MapSource& map, const Route& route, const fs
     w.check(EGifPutExtension(w.gif, GRAPHICS_EXT_FUNC_CODE, 4, ext), "writing a frame delay");
     w.check(EGifPutImageDesc(w.gif, 0, 0, n, n, false, nullptr), "writing a frame header");
     // A source on disk is read around this frame only (half its diagonal, plus a pixel).
+    Box2 b;
+    b.extend(route.point_at(s));
     LayoutRaster part;
-    if (!map.in_memory()) {
-      const Vec2 p = route.point_at(s);
-      Box2 b;
-      b.extend(p);
-      part = window_around(map, b, n * o.resolution * 0.7072 + o.resolution);
-    }
-    LayoutRaster f = bev_frame(map.in_memory() ? *map.in_memory() : part, route, s, o);
+    LayoutRaster f =
+        bev_frame(view_around(map, b, n * o.resolution * 0.7072 + o.resolution, part), route, s, o);
     for (int row = 0; row < n; ++row) {
       for (int col = 0; col < n; ++col) {
         const std::size_t i = static_cast<std::size_t>(row) * n + col;

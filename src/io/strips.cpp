@@ -134,9 +134,9 @@ std::vector<fs::path> write_route_strips(const MapSource& map, const Route& rout
     const double s0 = k * o.strip_length, s1 = std::min(len, s0 + o.strip_length);
     // A source on disk is read around this strip only.
     LayoutRaster part;
-    if (!map.in_memory())
-      part = window_around(map, route_piece_box(route, s0, s1), o.half_width + 2 * o.resolution);
-    LayoutRaster view = straighten(map.in_memory() ? *map.in_memory() : part, route, s0, s1, o);
+    LayoutRaster view = straighten(
+        view_around(map, route_piece_box(route, s0, s1), o.half_width + 2 * o.resolution, part),
+        route, s0, s1, o);
     std::vector<std::pair<int, std::string>> ticks;  // every 100 m, labelled every 500 m
     for (double s = std::ceil(s0 / 100.0) * 100.0; s <= s1 + 1e-9; s += 100.0) {
       const int x = static_cast<int>(std::lround((s - s0) / o.resolution));

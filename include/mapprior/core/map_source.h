@@ -5,6 +5,8 @@
 //   RasterSource src(raster);                              // wraps, does not copy
 //   LayoutRaster part = src.window(0, 0, 512, 512);        // pixels outside the map: nodata
 //   LayoutRaster near = window_around(src, route_box);     // the pixels covering a world box
+//   LayoutRaster part;                                      // the raster itself, or that window
+//   const LayoutRaster& v = view_around(src, route_box, 10.0, part);
 //   StripMask band(route, 96.0);  band.apply(part);        // nodata beyond 48 m of the route
 #include <map>
 #include <string>
@@ -57,6 +59,11 @@ class RasterSource : public MapSource {
 
 // The window of whole pixels covering the world box, grown by `pad` metres on every side.
 LayoutRaster window_around(const MapSource& map, const Box2& world, double pad = 0);
+
+// The pixels to draw the world box from: the whole raster when the map is in memory (no copy),
+// else window_around(map, world, pad) held in `storage`, which must outlive the result.
+const LayoutRaster& view_around(const MapSource& map, const Box2& world, double pad,
+                                LayoutRaster& storage);
 
 // The bounding box of the route between arc lengths s0 and s1 (its vertices there and points
 // at most 1 m apart).
