@@ -3,6 +3,7 @@
 #include <iomanip>
 #include <iostream>
 #include <memory>
+#include <sstream>
 
 #include "commands.h"
 #include "mapprior/core/error.h"
@@ -136,6 +137,26 @@ int run_recon(const ReconArgs& a) {
   for (int c = 0; c < kNumClasses; ++c)
     per[class_name(c)] = r.classes[c].present ? nlohmann::json(r.classes[c].iou) : nlohmann::json();
   out["iou"] = per;
+  // The paper's threshold sweep and the predicted area at 0.5 against the ground truth's: a
+  // ratio under 1 says the decoder draws the class thinner or rarer than it is.
+  nlohmann::json sweep = nlohmann::json::object(), area = nlohmann::json::object();
+  for (int c = 0; c < kNumClasses; ++c) {
+    const ClassIoU& k = r.classes[c];
+    if (!k.present) continue;
+    nlohmann::json row = nlohmann::json::object();
+    for (int t = 0; t < kNumIoUThresholds; ++t) {
+      std::ostringstream key;
+      key << std::fixed << std::setprecision(2) << iou_threshold(t);
+      row[key.str()] = k.iou_at(t);
+    }
+    sweep[class_name(c)] = row;
+    const double predicted = static_cast<double>(k.union_[kIoUThreshold050]) -
+                             static_cast<double>(k.gt_pixels) +
+                             static_cast<double>(k.intersection[kIoUThreshold050]);
+    area[class_name(c)] = predicted / static_cast<double>(k.gt_pixels);
+  }
+  out["iou_sweep"] = sweep;
+  out["area_ratio"] = area;
   out["miou"] = r.miou ? nlohmann::json(*r.miou) : nlohmann::json();
   out["codebook_usage"] = used / cfg.codebook_size;
   out["perplexity"] = std::exp(entropy);
