@@ -32,6 +32,11 @@ void Progress::set(std::uint64_t done) {
   }
 }
 
+void Progress::resume_at(std::uint64_t done) {
+  base_ = done;
+  set(done);
+}
+
 void Progress::set_status(const std::string& status) { status_ = status; }
 
 double Progress::elapsed_seconds() const {
@@ -47,7 +52,7 @@ void Progress::finish() {
 void Progress::draw(bool final) {
   if (!enabled_) return;
   double t = elapsed_seconds();
-  double rate = t > 0 ? static_cast<double>(done_) / t : 0.0;
+  double rate = t > 0 ? static_cast<double>(done_ - std::min(base_, done_)) / t : 0.0;
   char buf[512];
   if (total_ > 0) {
     double frac = static_cast<double>(done_) / static_cast<double>(total_);

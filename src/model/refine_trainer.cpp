@@ -26,6 +26,7 @@
 #include "mapprior/core/version.h"
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
+#include "mapprior/model/lr_schedule.h"
 #include "mapprior/model/refine.h"
 #include "mapprior/model/sampler_trainer.h"
 #include "mapprior/model/transformer.h"
@@ -301,6 +302,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
   if (!opt.resume && !opt.init.empty()) init_from_uncond(model, opt.init);
   model->to(dev);
   torch::optim::Adam adam(model->parameters(), torch::optim::AdamOptions(opt.lr).betas({0.9, 0.95}));
+  const LrSchedule schedule{opt.lr_schedule, opt.lr, opt.lr_min_ratio, opt.steps};
   at::Generator gen = at::detail::createCPUGenerator(opt.seed);
   TrainState st;
   if (opt.resume) {
@@ -443,7 +445,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
   const long B = opt.batch_size;
   auto codebook = prior->quantizer->codebook.detach();  // [K, d]
   Progress bar("training " + mode_name, opt.steps > 0 ? static_cast<std::uint64_t>(opt.steps) : 0, "steps");
-  if (opt.steps > 0) bar.set(static_cast<std::uint64_t>(st.step));
+  bar.resume_at(static_cast<std::uint64_t>(st.step));  // rate and ETA of this invocation
   auto last_ckpt = Clock::now();
   double acc = 0, acc_out = 0;
   int acc_n = 0;
@@ -483,6 +485,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     adam.zero_grad();
     loss.backward();
     if (opt.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), opt.grad_clip);
+    schedule.apply(adam, st.step);
     adam.step();
     ++st.step;
     st.samples += B;

@@ -22,6 +22,7 @@
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/frontier_sampler.h"
+#include "mapprior/model/lr_schedule.h"
 #include "mapprior/model/transformer.h"
 #include "mapprior/model/vq_autoencoder.h"
 
@@ -49,6 +50,7 @@ void SamplerTrainOptions::check() const {
   if (device != "cpu" && device != "cuda") fail("--device must be cpu or cuda, not '" + device + "'");
   if (batch_size < 1) fail("--batch-size must be >= 1");
   if (!(lr > 0)) fail("--lr must be > 0");
+  LrSchedule{lr_schedule, lr, lr_min_ratio, steps}.check();
   if (!(grad_clip >= 0)) fail("--grad-clip must be >= 0");
   if (!(checkpoint_minutes > 0)) fail("--checkpoint-minutes must be > 0");
   if (eval_every < 1 || val_batch < 1 || log_every < 1)
@@ -387,6 +389,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     c["device"] = opt.device;
     c["batch_size"] = opt.batch_size;
     c["lr"] = opt.lr;
+    c["lr_schedule"] = opt.lr_schedule;
     c["seed"] = opt.seed;
     c["val_loss"] = res.val_loss < 0 ? nlohmann::json(nullptr) : nlohmann::json(res.val_loss);
     return c;
@@ -411,11 +414,12 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     log::debug() << "checkpoint (" << why << ") at step " << st.step;
   };
 
+  const LrSchedule schedule{opt.lr_schedule, opt.lr, opt.lr_min_ratio, opt.steps};
   InterruptGuard guard;
   model->train();
   const long B = opt.batch_size;
   Progress bar("training sampler", opt.steps > 0 ? static_cast<std::uint64_t>(opt.steps) : 0, "steps");
-  if (opt.steps > 0) bar.set(static_cast<std::uint64_t>(st.step));
+  bar.resume_at(static_cast<std::uint64_t>(st.step));  // rate and ETA of this invocation
   auto last_ckpt = Clock::now();
   double acc = 0;
   int acc_n = 0;
@@ -438,6 +442,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     adam.zero_grad();
     loss.backward();
     if (opt.grad_clip > 0) torch::nn::utils::clip_grad_norm_(model->parameters(), opt.grad_clip);
+    schedule.apply(adam, st.step);
     adam.step();
     ++st.step;
     st.samples += B;
@@ -452,6 +457,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
       metrics << nlohmann::json({{"step", st.step},
                                  {"time_s", wall_at_start + since(t0)},
                                  {"loss", res.last_loss},
+                                 {"lr", schedule.at(st.step)},
                                  {"samples_per_s", sps},
                                  {"encode_s", train_codes.encode_seconds()},
                                  {"cached_windows", train_codes.cached()}})

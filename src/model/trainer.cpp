@@ -17,6 +17,7 @@
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/discriminator.h"
+#include "mapprior/model/lr_schedule.h"
 #include "mapprior/model/sampler_trainer.h"
 #include "mapprior/model/vq_autoencoder.h"
 
@@ -36,11 +37,7 @@ void PriorTrainOptions::check() const {
   if (!(checkpoint_minutes > 0)) fail("--checkpoint-minutes must be > 0");
   if (eval_every < 1 || val_batch < 1 || log_every < 1)
     fail("eval_every, val_batch and log_every must be >= 1");
-  if (lr_schedule != "constant" && lr_schedule != "cosine")
-    fail("--lr-schedule must be constant or cosine, not '" + lr_schedule + "'");
-  if (lr_schedule == "cosine" && steps == 0)
-    fail("--lr-schedule cosine decays to --steps; give --steps");
-  if (!(lr_min_ratio >= 0 && lr_min_ratio <= 1)) fail("--lr-min-ratio must be in [0, 1]");
+  LrSchedule{lr_schedule, lr, lr_min_ratio, steps}.check();
   if (!init.empty() && resume)
     fail("--init starts a new run from a prior; drop it when resuming (the checkpoint has it)");
   if (decoder_only && init.empty() && !resume)
@@ -313,13 +310,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     for (auto& p : model->encoder->parameters()) p.set_requires_grad(false);
     for (auto& p : model->quantizer->parameters()) p.set_requires_grad(false);
   }
-  // The learning rate of a step: constant, or cosine from lr to lr * lr_min_ratio at opt.steps.
-  auto lr_at = [&](long step) {
-    if (opt.lr_schedule != "cosine") return opt.lr;
-    const double f = std::min(1.0, static_cast<double>(step) / static_cast<double>(opt.steps));
-    const double lo = opt.lr * opt.lr_min_ratio;
-    return lo + 0.5 * (opt.lr - lo) * (1 + std::cos(3.14159265358979323846 * f));
-  };
+  const LrSchedule schedule{opt.lr_schedule, opt.lr, opt.lr_min_ratio, opt.steps};
 
   InterruptGuard guard;
   model->train();
@@ -327,7 +318,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
   const long B = opt.batch_size;
   auto x_cpu = torch::empty({B, cfg.in_channels, cfg.image_size, cfg.image_size});
   Progress bar("training prior", opt.steps > 0 ? static_cast<std::uint64_t>(opt.steps) : 0, "steps");
-  if (opt.steps > 0) bar.set(static_cast<std::uint64_t>(st.step));
+  bar.resume_at(static_cast<std::uint64_t>(st.step));  // rate and ETA of this invocation
   auto last_ckpt = Clock::now();
   double acc_loss = 0, acc_rec = 0, acc_vq = 0, acc_g = 0, acc_d = 0, acc_lambda = 0;
   int acc_n = 0, restarted = 0;
@@ -365,8 +356,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
     } else {
       out = model->forward(x);
     }
-    for (auto& g : opt_g.param_groups())
-      static_cast<torch::optim::AdamOptions&>(g.options()).lr(lr_at(st.step));
+    schedule.apply(opt_g, st.step);
     auto rec = reconstruction_loss(out.logits, x, cfg);
     auto loss = rec + out.vq_loss;
     const bool gan_on = cfg.disc_start >= 0 && st.step >= cfg.disc_start && cfg.disc_weight > 0;
@@ -415,7 +405,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
                           {"rec", acc_rec / acc_n},
                           {"vq", acc_vq / acc_n},
                           {"samples_per_s", sps},
-                          {"lr", lr_at(st.step)},
+                          {"lr", schedule.at(st.step)},
                           {"restarted_codes", restarted}};
       if (gan_on) {
         j["g"] = acc_g / acc_n;

@@ -9,6 +9,7 @@
 #include "mapprior/core/interrupt.h"
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
+#include "mapprior/model/lr_schedule.h"
 #include "mapprior/model/refine.h"
 #include "mapprior/model/sampler_trainer.h"
 #include "mapprior/model/transformer.h"
@@ -104,6 +105,42 @@ TEST(SamplerTrainer, FewStepsLowerTheLossAndExport) {
   EXPECT_EQ(c["step"], 30);
   EXPECT_EQ(c["prior_id"], weights_id(s.prior));
   EXPECT_GE(lines(o.out / "metrics.jsonl"), 30);
+}
+
+TEST(LrSchedule, CosineFallsFromLrToTheMinimumAtTheLastStep) {
+  const LrSchedule c{"cosine", 4e-4, 0.05, 1000};
+  c.check();
+  EXPECT_DOUBLE_EQ(c.at(0), 4e-4);
+  EXPECT_NEAR(c.at(500), 0.5 * (4e-4 + 2e-5), 1e-12);  // halfway: the mean of both ends
+  EXPECT_NEAR(c.at(1000), 2e-5, 1e-12);
+  EXPECT_NEAR(c.at(5000), 2e-5, 1e-12);                 // past the end it stays there
+  EXPECT_GT(c.at(250), c.at(750));
+  EXPECT_DOUBLE_EQ((LrSchedule{"constant", 4e-4, 0.05, 0}.at(777)), 4e-4);
+  EXPECT_THROW((LrSchedule{"cosine", 4e-4, 0.05, 0}.check()), InputError);  // needs --steps
+  EXPECT_THROW((LrSchedule{"linear", 4e-4, 0.05, 10}.check()), InputError);
+  EXPECT_THROW((LrSchedule{"cosine", 4e-4, 1.5, 10}.check()), InputError);
+}
+
+TEST(SamplerTrainer, CosineScheduleReachesItsMinimumAtTheLastStep) {
+  TinyRun s;
+  auto o = s.options("cos");
+  o.steps = 10;
+  o.lr_schedule = "cosine";
+  o.lr_min_ratio = 0.1;
+  train_sampler(o);
+  std::ifstream in(o.out / "metrics.jsonl");
+  std::vector<double> lr;
+  for (std::string l; std::getline(in, l);) {
+    auto j = nlohmann::json::parse(l);
+    if (j.contains("lr")) lr.push_back(j["lr"].get<double>());
+  }
+  ASSERT_EQ(lr.size(), 10u);
+  for (std::size_t i = 1; i < lr.size(); ++i) EXPECT_LT(lr[i], lr[i - 1]);
+  EXPECT_NEAR(lr.back(), 3e-4, 1e-9);  // 3e-3 * 0.1
+  o.steps = 0;
+  o.minutes = 1;
+  o.resume = true;
+  EXPECT_THROW(train_sampler(o), InputError);  // cosine without --steps has no end to decay to
 }
 
 TEST(SamplerTrainer, ResumeContinuesAtTheSavedStepAndMatchesOneRun) {

@@ -13,6 +13,16 @@
 
 namespace mapprior::cli {
 
+void add_lr_schedule_options(CLI::App* cmd, std::string& schedule, double& min_ratio) {
+  cmd->add_option("--lr-schedule", schedule,
+                  "constant, or cosine: decay to lr * --lr-min-ratio at --steps")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"constant", "cosine"}));
+  cmd->add_option("--lr-min-ratio", min_ratio,
+                  "Final learning rate of the cosine schedule, as a fraction of --lr")
+      ->capture_default_str();
+}
+
 namespace {
 
 void register_train_prior(CLI::App& train, Registry& reg) {
@@ -59,13 +69,7 @@ void register_train_prior(CLI::App& train, Registry& reg) {
   cmd->add_flag("--decoder-only", o->decoder_only,
                 "Train only the decoder of --init: the encoder and codebook stay frozen, so the "
                 "codes, and every sampler, sketch and refine model trained on them, stay valid");
-  cmd->add_option("--lr-schedule", o->lr_schedule,
-                  "constant, or cosine: decay to lr * --lr-min-ratio at --steps")
-      ->capture_default_str()
-      ->check(CLI::IsMember({"constant", "cosine"}));
-  cmd->add_option("--lr-min-ratio", o->lr_min_ratio, "Final learning rate of the cosine schedule, "
-                  "as a fraction of --lr")
-      ->capture_default_str();
+  add_lr_schedule_options(cmd, o->lr_schedule, o->lr_min_ratio);
   reg.push_back({cmd, [o, data, out, config, init] {
                    reexec_with_passive_omp_wait();  // 3-4x faster on busy cores (omp_env.h)
                    o->data = *data;

@@ -44,6 +44,7 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
   cmd->add_option("--seed", o->seed, "Seed of initialisation, batches and augmentation");
   cmd->add_option("--batch-size", o->batch_size, "Sequences per step")->check(CLI::PositiveNumber);
   cmd->add_option("--lr", o->lr, "Adam learning rate");
+  add_lr_schedule_options(cmd, o->lr_schedule, o->lr_min_ratio);
   cmd->add_option("--grad-clip", o->grad_clip, "Max gradient norm (0 = off)");
   cmd->add_option("--checkpoint-minutes", o->checkpoint_minutes,
                   "Minutes between checkpoints (a SIGKILL loses at most this much)");

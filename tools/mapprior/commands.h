@@ -38,4 +38,7 @@ void register_eval_refine(CLI::App& eval, Registry& reg);     // cmd_refine.cpp
 // realism; cmd_eval.cpp).
 void add_layout_stats_options(CLI::App* cmd, LayoutStatsOptions& stats);
 
+// --lr-schedule and --lr-min-ratio (train prior, train sampler; cmd_train.cpp).
+void add_lr_schedule_options(CLI::App* cmd, std::string& schedule, double& min_ratio);
+
 }  // namespace mapprior::cli

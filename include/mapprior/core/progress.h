@@ -20,6 +20,9 @@ class Progress {
 
   void tick(std::uint64_t n = 1);
   void set(std::uint64_t done);
+  // Starts the count at `done` (a resumed run's step): the rate and ETA count only what is done
+  // from here on.
+  void resume_at(std::uint64_t done);
   // Extra text shown after the bar, for example "loss 0.123".
   void set_status(const std::string& status);
   void finish();
@@ -30,7 +33,7 @@ class Progress {
   void draw(bool final);
 
   std::string label_, unit_, status_;
-  std::uint64_t total_ = 0, done_ = 0;
+  std::uint64_t total_ = 0, done_ = 0, base_ = 0;
   std::chrono::steady_clock::time_point start_, last_draw_;
   bool tty_ = false, finished_ = false, enabled_ = true;
 };

@@ -33,6 +33,10 @@ struct SamplerTrainOptions {
   std::uint64_t seed = 1;        // initialisation, batches, augmentation
   int batch_size = 16;           // sequences per step
   double lr = 3e-4;              // Adam, betas (0.9, 0.95)
+  // constant, or cosine: lr falls to lr * lr_min_ratio at --steps (needs --steps); a function
+  // of the global step (lr_schedule.h), so a resumed run continues it given the same options.
+  std::string lr_schedule = "constant";
+  double lr_min_ratio = 0.05;
   double grad_clip = 1.0;        // max gradient norm (0 = off)
   double checkpoint_minutes = 5; // interval between checkpoints (and exports)
   int eval_every = 100;          // steps between the validation loss on the fixed batch
