@@ -5,8 +5,8 @@
 //   RasterSource src(raster);                              // wraps, does not copy
 //   LayoutRaster part = src.window(0, 0, 512, 512);        // pixels outside the map: nodata
 //   LayoutRaster near = window_around(src, route_box);     // the pixels covering a world box
-//   LayoutRaster part;                                      // the raster itself, or that window
-//   const LayoutRaster& v = view_around(src, route_box, 10.0, part);
+//   LayoutRaster held;                                      // the raster itself, or that window
+//   const LayoutRaster& v = view_around(src, route_box, 10.0, held);
 //   StripMask band(route, 96.0);  band.apply(part);        // nodata beyond 48 m of the route
 #include <map>
 #include <string>
