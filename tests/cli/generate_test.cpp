@@ -233,6 +233,7 @@ TEST(Generate, ThreeHundredMetresWithTinyModelsIsDeterministic) {
   for (const char* k : {"route_s", "load_s", "sampling_s", "decoding_s", "export_s", "total_s"})
     EXPECT_TRUE(run["timings"].contains(k)) << k;
   EXPECT_GT(run["sampling"]["sampled_tokens"].get<long>(), 0);
+  EXPECT_FLOAT_EQ(run["sampling"]["temperature"].get<float>(), 1.0f);
 
   // A curvy route with a different seed gives a different map.
   auto c = run_cli("generate --length 300m --route curvy --seed 4 --step 8 --width 12 "
@@ -307,6 +308,16 @@ TEST(Generate, FollowRouteWithTheSketchModel) {
   EXPECT_GT(run["sampling"]["side_streets"].get<long>(), 0);
   EXPECT_EQ(run["models"]["sketch_model"]["id"].get<std::string>().size(), 16u);
   EXPECT_TRUE(run["models"]["route_guide"].is_null());
+  // With the sketch the product of two experts is sharper than either: the default temperature
+  // is 1.25 (1 unconditionally, above), and --temperature still rules.
+  EXPECT_FLOAT_EQ(run["sampling"]["temperature"].get<float>(), 1.25f);
+  auto cold = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
+                          " --side-streets 60 --temperature 1 --out " + (tmp / "t1").string(),
+                      tmp);
+  ASSERT_EQ(cold.code, 0) << cold.err;
+  auto rc = nlohmann::json::parse(slurp(tmp / "t1" / "run.json"));
+  EXPECT_FLOAT_EQ(rc["sampling"]["temperature"].get<float>(), 1.0f);
+  EXPECT_NE(slurp(tmp / "t1" / "map.tif"), slurp(tmp / "a" / "map.tif"));
   // The same seed: the same map; both guides at once also run.
   auto again = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
                            " --side-streets 60 --out " + (tmp / "b").string(),

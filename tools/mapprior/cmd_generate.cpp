@@ -103,7 +103,15 @@ void require_model(const std::string& path, const char* what, const char* train)
                      (std::string(what) == "prior" ? "prior" : "sampler") + " FILE");
 }
 
-int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
+// The sampling temperature with the sketch when --temperature is not given. Adding weight 1.5
+// times the sketch model's log-probabilities to the sampler's makes a product of two experts,
+// sharper than either, and it drew about half the real share of crossings and stop lines;
+// 1.25 gave layout statistics nearer the real ones and no worse MMDs, on 10 km routes measured
+// against train windows (docs/realism.md, "Sampler and temperature, session 7").
+constexpr float kSketchTemperature = 1.25f;
+
+int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
+                 const CLI::Option* temperature_opt) {
   using Clock = std::chrono::steady_clock;
   auto since = [](Clock::time_point t) {
     return std::chrono::duration<double>(Clock::now() - t).count();
@@ -180,6 +188,8 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
   std::string guide_id, sketch_id;
   const bool use_sketch = frontier.follow_route && a.follow_with != "codes";
   const bool use_codes = frontier.follow_route && a.follow_with != "sketch";
+  if (use_sketch && !(temperature_opt && temperature_opt->count() > 0))
+    frontier.sampling.temperature = kSketchTemperature;
   if (use_sketch) {
     require_model(a.sketch_model, "sketch model",
                   "mapprior train sampler --mode refine --preset sketch --one-step --prior P --data D "
@@ -309,7 +319,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt) {
                      {"sketch_weight", a.frontier.sketch_weight},
                      {"side_streets_m", a.frontier.side_streets},
                      {"side_streets", st.side_streets},
-                     {"temperature", a.frontier.sampling.temperature},
+                     {"temperature", frontier.sampling.temperature},
                      {"top_k", a.frontier.sampling.top_k},
                      {"top_p", a.frontier.sampling.top_p},
                      {"segment_m", a.frontier.segment},
@@ -397,7 +407,10 @@ void register_generate(CLI::App& app, Registry& reg) {
                   "Route following: 0 keeps only codes drivable under the route; > 0 adds this "
                   "times log(drivable fraction) to the logits instead (softer)")
       ->check(CLI::NonNegativeNumber);
-  cmd->add_option("--temperature", a->frontier.sampling.temperature, "Sampling temperature");
+  auto* temperature = cmd->add_option(
+      "--temperature", a->frontier.sampling.temperature,
+      "Sampling temperature (default: 1.25 when following the route with the sketch, whose "
+      "product with the sampler is sharper than either; 1 otherwise)");
   cmd->add_option("--top-k", a->frontier.sampling.top_k, "Keep the k most likely codes (0 = all)");
   cmd->add_option("--top-p", a->frontier.sampling.top_p, "Nucleus mass (1 = all)");
   cmd->add_option("--segment", a->frontier.segment,
@@ -410,9 +423,9 @@ void register_generate(CLI::App& app, Registry& reg) {
                   "Threads for autoregressive sampling (0 = --threads); decoding uses --threads");
   cmd->add_option("--tile", a->frontier.tile, "Decoding tile side in tokens");
   cmd->add_option("--margin", a->frontier.margin, "Tokens decoded around each tile and discarded");
-  reg.push_back({cmd, [a, length]() {
+  reg.push_back({cmd, [a, length, temperature]() {
                    reexec_with_passive_omp_wait();  // see omp_env.h
-                   return run_generate(*a, length);
+                   return run_generate(*a, length, temperature);
                  }});
 #else
   (void)length;
