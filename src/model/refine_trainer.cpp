@@ -418,6 +418,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     c["device"] = opt.device;
     c["batch_size"] = opt.batch_size;
     c["lr"] = opt.lr;
+    c["lr_schedule"] = opt.lr_schedule;
     c["seed"] = opt.seed;
     c["val_loss"] = res.val_loss < 0 ? nlohmann::json(nullptr) : nlohmann::json(res.val_loss);
     return c;

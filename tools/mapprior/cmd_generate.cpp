@@ -107,7 +107,7 @@ void require_model(const std::string& path, const char* what, const char* train)
 // times the sketch model's log-probabilities to the sampler's makes a product of two experts,
 // sharper than either, and it drew about half the real share of crossings and stop lines;
 // 1.25 gave layout statistics nearer the real ones and no worse MMDs, on 10 km routes measured
-// against train windows (docs/realism.md, "Sampler and temperature, session 7").
+// against train windows (docs/realism.md, "Sampler and temperature (session 7)").
 constexpr float kSketchTemperature = 1.25f;
 
 int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
