@@ -127,4 +127,35 @@ std::vector<Polyline> side_streets(const Route& route, double spacing, double le
   return out;
 }
 
+int draw_width_class(const std::vector<double>& shares, double u) {
+  double total = 0;
+  for (double w : shares) {
+    if (!(w >= 0)) throw InputError("road width shares must be >= 0");
+    total += w;
+  }
+  if (!(total > 0)) throw InputError("road width shares must not all be 0");
+  double acc = 0;
+  for (std::size_t k = 0; k < shares.size(); ++k) {
+    acc += shares[k] / total;
+    if (u < acc) return static_cast<int>(k);
+  }
+  return static_cast<int>(shares.size()) - 1;  // rounding at u near 1
+}
+
+std::vector<WidthStretch> width_stretches(const Route& route, const std::vector<double>& shares,
+                                          std::uint64_t seed, int fixed) {
+  std::mt19937_64 rng(seed * 0xD1B54A32D192ED03ull + 29);  // not the route's or side streets'
+  auto uniform = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  std::vector<WidthStretch> out;
+  const double L = route.length();
+  if (fixed >= 0) return {{0.0, L, fixed}};
+  for (double s = 0; s < L;) {
+    const double e = std::min(L, s + 400 + 1200 * uniform());
+    out.push_back({s, e, draw_width_class(shares, uniform())});
+    s = e;
+  }
+  if (out.empty()) out.push_back({0.0, L, draw_width_class(shares, uniform())});
+  return out;
+}
+
 }  // namespace mapprior

@@ -18,6 +18,66 @@ void SketchParams::check() const {
   if (!(drop_scale_m > 0)) fail("drop_scale_m must be > 0");
 }
 
+int road_width_class(double half_width_m) {
+  int k = 0;
+  while (k + 1 < kRoadWidthClasses && half_width_m >= kRoadWidthFrom_m[k + 1]) ++k;
+  return k;
+}
+
+namespace {
+// Squared distance transform of one line (Felzenszwalb and Huttenlocher's lower envelope of
+// parabolas): d[i] = min_j f[j] + (i - j)^2.
+void edt_1d(const std::vector<double>& f, std::vector<double>& d, std::vector<int>& v,
+            std::vector<double>& z) {
+  const int n = static_cast<int>(f.size());
+  constexpr double kInf = 1e20;
+  int k = 0;
+  v[0] = 0;
+  z[0] = -kInf;
+  z[1] = kInf;
+  for (int q = 1; q < n; ++q) {
+    auto cross = [&](int p) { return ((f[q] + double(q) * q) - (f[p] + double(p) * p)) / (2.0 * (q - p)); };
+    double s = cross(v[k]);
+    while (s <= z[k]) s = cross(v[--k]);  // z[0] = -inf ends it
+    ++k;
+    v[k] = q;
+    z[k] = s;
+    z[k + 1] = kInf;
+  }
+  k = 0;
+  for (int q = 0; q < n; ++q) {
+    while (z[k + 1] < q) ++k;
+    const double dq = q - v[k];
+    d[q] = dq * dq + f[v[k]];
+  }
+}
+}  // namespace
+
+std::vector<float> distance_to_off(const BinaryMask& mask) {
+  const int W = mask.width, H = mask.height;
+  constexpr double kFar = 1e12;
+  std::vector<double> g(static_cast<std::size_t>(W) * H);
+  const int n = std::max(W, H);
+  std::vector<double> f(n), d(n), z(n + 1);
+  std::vector<int> v(n);
+  // Columns first, then rows, each a 1-D squared transform of the previous pass.
+  for (int c = 0; c < W; ++c) {
+    f.resize(H), d.resize(H);
+    for (int r = 0; r < H; ++r) f[r] = mask.at(r, c) ? kFar : 0.0;
+    edt_1d(f, d, v, z);
+    for (int r = 0; r < H; ++r) g[static_cast<std::size_t>(r) * W + c] = d[r];
+  }
+  std::vector<float> out(g.size());
+  f.resize(W), d.resize(W);
+  for (int r = 0; r < H; ++r) {
+    for (int c = 0; c < W; ++c) f[c] = g[static_cast<std::size_t>(r) * W + c];
+    edt_1d(f, d, v, z);
+    for (int c = 0; c < W; ++c)
+      out[static_cast<std::size_t>(r) * W + c] = static_cast<float>(std::sqrt(std::min(d[c], kFar)));
+  }
+  return out;
+}
+
 BinaryMask road_centre_lines(const BinaryMask& road, double spur_px) {
   return thin_padded(road, 8, spur_px);
 }
@@ -76,7 +136,21 @@ std::vector<float> simulate_sketch(const std::uint8_t* gt, int height, int width
     for (std::size_t i = 0; i < plane; ++i)
       if (lines.data[i] && 0.5 * (field[i] + 1) < threshold) lines.data[i] = 0;
   }
-  const BinaryMask corr = corridors(lines, params.corridor_m / resolution);
+  BinaryMask corr(width, height);
+  if (!params.widths) {
+    corr = corridors(lines, params.corridor_m / resolution);
+  } else {
+    // Each centre-line pixel's class from the road's half width there; a corridor per class.
+    const auto dist = distance_to_off(road);
+    std::vector<BinaryMask> by_class(kRoadWidthClasses, BinaryMask(width, height));
+    for (std::size_t i = 0; i < plane; ++i)
+      if (lines.data[i]) by_class[road_width_class(dist[i] * resolution)].data[i] = 1;
+    for (int k = 0; k < kRoadWidthClasses; ++k) {
+      if (by_class[k].count() == 0) continue;
+      const BinaryMask ck = corridors(by_class[k], kRoadWidthCorridor_m[k] / resolution);
+      for (std::size_t i = 0; i < plane; ++i) corr.data[i] |= ck.data[i];
+    }
+  }
   std::vector<float> out(plane * kNumClasses, 0.0f);
   float* d = out.data() + static_cast<std::size_t>(LayoutClass::kDrivable) * plane;
   for (std::size_t i = 0; i < plane; ++i) d[i] = corr.data[i] ? 1.0f : 0.0f;

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <random>
 #include <set>
 
 #include "mapprior/core/error.h"
@@ -78,6 +79,9 @@ void FrontierOptions::check() const {
   if (!(side_streets == 0 || (side_streets >= 10 && side_streets <= 100000)))
     throw InputError("--side-streets must be 0 (none) or 10..100000 metres");
   if (sampling_threads < 0) throw InputError("--sampling-threads must be >= 0");
+  if (road_width < -1 || road_width >= kRoadWidthClasses)
+    throw InputError("road width class must be -1 (drawn per stretch) or 0.." +
+                     std::to_string(kRoadWidthClasses - 1));
   if (tile < 1 || margin < 0 || tile - 2 * margin < 1)
     throw InputError("decoding tile (" + std::to_string(tile) + ") must exceed twice the margin (" +
                      std::to_string(margin) + ")");
@@ -372,40 +376,77 @@ torch::Tensor FrontierSampler::sketch_log_probs(Guidance& g, const std::vector<S
   return torch::stack(out, 0);
 }
 
-FrontierSampler::RoutePieces FrontierSampler::route_pieces(const std::vector<Polyline>& lines) const {
+std::vector<FrontierSampler::SketchLine> FrontierSampler::sketch_lines(const Route& route,
+                                                                       const FrontierOptions& opt,
+                                                                       FrontierStats* st) const {
+  std::vector<SketchLine> lines;
+  const std::vector<double> shares(std::begin(kRoadWidthShare), std::end(kRoadWidthShare));
+  st->route_width_m.assign(kRoadWidthClasses, 0.0);
+  if (!opt.sketch_widths) {
+    lines.push_back({route.points(), SketchParams{}.corridor_m});
+  } else {
+    // The route in stretches, each drawn from points 2 m apart (the route's own vertices may be
+    // farther apart; corridors of consecutive stretches meet at the shared end point).
+    for (const WidthStretch& w : width_stretches(route, shares, opt.seed, opt.road_width)) {
+      Polyline p;
+      for (double s = w.s0; s < w.s1; s += 2.0) p.push_back(route.point_at(s));
+      p.push_back(route.point_at(w.s1));
+      if (p.size() >= 2) lines.push_back({std::move(p), kRoadWidthCorridor_m[w.width_class]});
+      st->route_width_m[w.width_class] += w.s1 - w.s0;
+    }
+  }
+  if (opt.side_streets > 0) {
+    auto side = side_streets(route, opt.side_streets, opt.width / 2 + 16, opt.seed);
+    st->side_streets = static_cast<long>(side.size());
+    // Each street's class from its own stream, so the route's stretches do not shift them.
+    std::mt19937_64 rng(opt.seed * 0xA24BAED4963EE407ull + 31);
+    for (auto& p : side) {
+      const double u = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+      const double r = opt.sketch_widths ? kRoadWidthCorridor_m[draw_width_class(shares, u)]
+                                         : SketchParams{}.corridor_m;
+      lines.push_back({std::move(p), r});
+    }
+  }
+  return lines;
+}
+
+FrontierSampler::RoutePieces FrontierSampler::route_pieces(const std::vector<SketchLine>& lines) const {
   const double t = token_size(), piece = t / 2;
   RoutePieces out;
-  for (const Polyline& p : lines)
+  for (const SketchLine& line : lines) {
+    const Polyline& p = line.points;
     for (std::size_t i = 0; i + 1 < p.size(); ++i) {
       const Vec2 a = p[i], d = p[i + 1] - p[i];
       const int k = std::max(1, static_cast<int>(std::ceil(d.norm() / piece)));
       for (int j = 0; j < k; ++j) {
         const Vec2 u = a + d * (static_cast<double>(j) / k), v = a + d * (static_cast<double>(j + 1) / k);
         const Vec2 m = 0.5 * (u + v);
-        out[{token_col(m.x(), t), token_row(m.y(), t)}].emplace_back(u, v);
+        out[{token_col(m.x(), t), token_row(m.y(), t)}].push_back({u, v, line.radius_m});
       }
     }
+  }
   return out;
 }
 
 torch::Tensor FrontierSampler::route_sketch(const RoutePieces& pieces, std::int64_t col0,
                                             std::int64_t row0) const {
   const int S = window_ * ppt_;
-  const double res = kMetersPerPixel, radius = SketchParams{}.corridor_m / res;
+  const double res = kMetersPerPixel;
   BinaryMask m(S, S);
-  // Pieces are at most half a token long: those whose midpoint lies within the corridor's
-  // radius plus a quarter token of the window are all that can reach it.
+  // Pieces are at most half a token long: those whose midpoint lies within the widest
+  // corridor's radius plus a quarter token of the window are all that can reach it.
   const double t = token_size();
-  const std::int64_t pad = static_cast<std::int64_t>(std::ceil((radius * res + t / 4) / t));
+  const double widest = std::max(SketchParams{}.corridor_m, kRoadWidthCorridor_m[kRoadWidthClasses - 1]);
+  const std::int64_t pad = static_cast<std::int64_t>(std::ceil((widest + t / 4) / t));
   for (std::int64_t row = row0 - pad; row < row0 + window_ + pad; ++row)
     for (std::int64_t col = col0 - pad; col < col0 + window_ + pad; ++col) {
       auto it = pieces.find({col, row});
       if (it == pieces.end()) continue;
-      for (const auto& [a, b] : it->second) {
+      for (const SketchPiece& q : it->second) {
         auto px = [&](const Vec2& w) {
           return Vec2(w.x() / res - static_cast<double>(col0 * ppt_), -w.y() / res - static_cast<double>(row0 * ppt_));
         };
-        draw_corridor(m, px(a), px(b), radius);
+        draw_corridor(m, px(q.a), px(q.b), q.radius_m / res);
       }
     }
   auto out = torch::zeros({1, kNumClasses, S, S});
@@ -590,13 +631,7 @@ FrontierStats FrontierSampler::sample(const Route& route, TokenCanvas& canvas,
       guidance.strength = opt.guide_strength;
     }
     if (!sketch_.is_empty() && opt.sketch_weight > 0) {
-      std::vector<Polyline> lines{route.points()};
-      if (opt.side_streets > 0) {
-        auto side = side_streets(route, opt.side_streets, opt.width / 2 + 16, opt.seed);
-        st.side_streets = static_cast<long>(side.size());
-        lines.insert(lines.end(), side.begin(), side.end());
-      }
-      route_segments = route_pieces(lines);
+      route_segments = route_pieces(sketch_lines(route, opt, &st));
       guidance.pieces = &route_segments;
       guidance.sketch_weight = opt.sketch_weight;
       // The sketch passes are large batched calls: they use the caller's threads, not the

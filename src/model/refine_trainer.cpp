@@ -61,7 +61,7 @@ struct RefineSet {
     gt.assign(count * tokens, 0);
     cond.assign(count * tokens, 0);
     feat.assign(count * pooled, 0);
-    Progress bar((pp.name == kSketchPreset ? "sketching " : "simulating " + pp.name + " perception of ") + what, static_cast<std::uint64_t>(count),
+    Progress bar((is_sketch_preset(pp.name) ? "sketching " : "simulating " + pp.name + " perception of ") + what, static_cast<std::uint64_t>(count),
                  "windows");
     const long chunk = 32;
     std::vector<std::uint8_t> bytes(static_cast<std::size_t>(C * S * S));
@@ -78,9 +78,10 @@ struct RefineSet {
           const float* src = x[i].data_ptr<float>();
           for (std::size_t k = 0; k < g.size(); ++k) g[k] = src[k] > 0.5f ? 1 : 0;
           const std::uint64_t s = perception_seed(seed, static_cast<std::uint64_t>(w0 + i), val);
-          if (pp.name == kSketchPreset) {
-            const std::vector<float> p = simulate_sketch(g.data(), static_cast<int>(S), static_cast<int>(S),
-                                                         SketchParams{}, s);
+          if (is_sketch_preset(pp.name)) {
+            SketchParams sp;
+            sp.widths = pp.name == kSketchWidthsPreset;
+            const std::vector<float> p = simulate_sketch(g.data(), static_cast<int>(S), static_cast<int>(S), sp, s);
             std::copy(p.begin(), p.end(), y[i].data_ptr<float>());
           } else {
             Perception p = simulate_perception(g.data(), static_cast<int>(S), static_cast<int>(S), pp, s);
@@ -261,7 +262,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
     log::info() << opt.out.string() << ": removed " << n << " temporaries of an earlier killed run";
   // The sketch "preset" draws centre-line corridors instead of simulating a sensor.
   PerceptionParams pp;
-  if (opt.preset == kSketchPreset) pp.name = kSketchPreset;
+  if (is_sketch_preset(opt.preset)) pp.name = opt.preset;
   else pp = PerceptionParams::preset(opt.preset);
 
   // Config: the checkpoint's when resuming, else --config / defaults, made a refine model.
@@ -360,7 +361,7 @@ SamplerTrainResult train_refine(const SamplerTrainOptions& opt) {
   }
   // A sketch has no ego: its range plane is 0 (refine_features of a sketch, as generate makes).
   const auto range_pooled =
-      pp.name == kSketchPreset
+      is_sketch_preset(pp.name)
           ? torch::zeros({1, 1, n, n})
           : torch::adaptive_avg_pool2d(refine_range(pc.image_size, 0, 0, pc.image_size / 2.0, pc.image_size / 2.0), {n, n});
 

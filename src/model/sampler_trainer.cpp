@@ -22,6 +22,7 @@
 #include "mapprior/core/window_dataset.h"
 #include "mapprior/model/checkpoint.h"
 #include "mapprior/model/frontier_sampler.h"
+#include "mapprior/core/sketch.h"
 #include "mapprior/model/lr_schedule.h"
 #include "mapprior/model/transformer.h"
 #include "mapprior/model/vq_autoencoder.h"
@@ -33,8 +34,8 @@ void SamplerTrainOptions::check() const {
   if (mode != "uncond" && mode != "refine")
     fail("--mode " + mode + ": use uncond or refine (refine --preset sketch trains the sketch model)");
   if (mode == "refine") {
-    if (preset != "camera" && preset != "lidar" && preset != "fused" && preset != "sketch")
-      fail("--preset " + preset + ": use camera, lidar, fused or sketch");
+    if (preset != "camera" && preset != "lidar" && preset != "fused" && !is_sketch_preset(preset))
+      fail("--preset " + preset + ": use camera, lidar, fused, sketch or sketch-widths");
     if (!(output_loss >= 0)) fail("--output-loss must be >= 0 (0 turns it off)");
     if (output_loss_windows < 1)
       fail("--output-loss-windows must be >= 1 (at most --batch-size are used)");

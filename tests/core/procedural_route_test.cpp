@@ -100,3 +100,37 @@ TEST(ProceduralRoute, SideStreetsLeaveTheRouteAtTheMeanSpacing) {
   EXPECT_TRUE(side_streets(straight_route(100.0), 150.0, 64.0, 3).empty());  // too short
   EXPECT_THROW(side_streets(r, 0.0, 64.0, 3), InputError);
 }
+
+TEST(ProceduralRoute, WidthStretchesCoverTheRouteWithTheShares) {
+  Route r = straight_route(400000.0);
+  const std::vector<double> shares{0.7, 0.2, 0.1};
+  auto w = width_stretches(r, shares, 3);
+  ASSERT_GT(w.size(), 200u);
+  double at = 0, len[3] = {0, 0, 0};
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    EXPECT_DOUBLE_EQ(w[i].s0, at);  // contiguous, in order
+    if (i + 1 < w.size()) {
+      EXPECT_GE(w[i].s1 - w[i].s0, 400.0);
+      EXPECT_LE(w[i].s1 - w[i].s0, 1600.0);
+    }
+    ASSERT_GE(w[i].width_class, 0);
+    ASSERT_LT(w[i].width_class, 3);
+    len[w[i].width_class] += w[i].s1 - w[i].s0;
+    at = w[i].s1;
+  }
+  EXPECT_DOUBLE_EQ(at, r.length());
+  // About 400 stretches: each share within 0.05 of what was asked.
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(len[k] / r.length(), shares[k], 0.05) << k;
+  auto again = width_stretches(r, shares, 3);
+  ASSERT_EQ(again.size(), w.size());
+  for (std::size_t i = 0; i < w.size(); ++i) EXPECT_EQ(again[i].width_class, w[i].width_class);
+  auto fixed = width_stretches(r, shares, 3, 2);
+  ASSERT_EQ(fixed.size(), 1u);
+  EXPECT_EQ(fixed[0].width_class, 2);
+  EXPECT_DOUBLE_EQ(fixed[0].s1, r.length());
+  EXPECT_EQ(draw_width_class(shares, 0.0), 0);
+  EXPECT_EQ(draw_width_class(shares, 0.75), 1);
+  EXPECT_EQ(draw_width_class(shares, 0.95), 2);
+  EXPECT_THROW(draw_width_class({0.0, 0.0}, 0.5), InputError);
+  EXPECT_THROW(draw_width_class({1.0, -0.5}, 0.5), InputError);
+}

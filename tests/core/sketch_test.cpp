@@ -100,3 +100,53 @@ TEST(Sketch, DropsPartOfTheRoadsDeterministically) {
   p.corridor_m = 0;
   EXPECT_THROW(simulate_sketch(g.data(), S, S, p, 1), InputError);
 }
+
+TEST(Sketch, DistanceToOffByHand) {
+  BinaryMask m(7, 5);
+  for (int r = 0; r < 5; ++r)
+    for (int c = 0; c < 7; ++c) m.at(r, c) = 1;
+  m.at(2, 0) = 0;  // one off pixel at the left edge
+  auto d = distance_to_off(m);
+  EXPECT_FLOAT_EQ(d[2 * 7 + 0], 0.0f);
+  EXPECT_FLOAT_EQ(d[2 * 7 + 3], 3.0f);
+  EXPECT_FLOAT_EQ(d[0 * 7 + 1], std::sqrt(5.0f));  // (0, 1) to (2, 0)
+  EXPECT_FLOAT_EQ(d[4 * 7 + 6], std::sqrt(4.0f + 36.0f));
+  // The window border is not off: a road running out of the window keeps its width there.
+  BinaryMask road(S, S);
+  for (int r = 38; r < 58; ++r)
+    for (int c = 0; c < S; ++c) road.at(r, c) = 1;
+  auto dr = distance_to_off(road);
+  EXPECT_FLOAT_EQ(dr[47 * S + 0], 10.0f);  // row 47 is 10 px from row 37 (off) and 11 from 58
+  EXPECT_FLOAT_EQ(dr[47 * S + S / 2], 10.0f);
+}
+
+TEST(Sketch, WidthClassesSetTheCorridor) {
+  EXPECT_EQ(road_width_class(0.5), 0);
+  EXPECT_EQ(road_width_class(3.9), 0);
+  EXPECT_EQ(road_width_class(4.0), 1);
+  EXPECT_EQ(road_width_class(5.9), 1);
+  EXPECT_EQ(road_width_class(6.0), 2);
+  EXPECT_EQ(road_width_class(30.0), 2);
+  // Roads of 6, 10 and 14 m (12, 20 and 28 px): half widths 3, 5 and 7 m, so narrow, medium and
+  // wide, whose corridors are 4, 6 and 8 m (8, 12 and 16 px) in radius.
+  SketchParams p;
+  p.drop_max = 0;  // keep every line
+  p.widths = true;
+  for (auto [road_px, radius_px] : {std::pair{12, 8}, std::pair{20, 12}, std::pair{28, 16}}) {
+    std::vector<std::uint8_t> g(kNumClasses * S * S, 0);
+    const int r0 = 48 - road_px / 2;
+    for (int r = r0; r < r0 + road_px; ++r)
+      for (int c = 0; c < S; ++c) g[static_cast<std::size_t>(r) * S + c] = 1;
+    auto y = simulate_sketch(g.data(), S, S, p, 1);
+    int rows = 0;
+    for (int r = 0; r < S; ++r) rows += y[static_cast<std::size_t>(r) * S + S / 2] > 0.5f;
+    // The centre line is one row near 47.5; the corridor spans 2 radius + 1 rows, give or take one.
+    EXPECT_NEAR(rows, 2 * radius_px + 1, 1) << road_px << " px road";
+    p.widths = false;
+    auto plain = simulate_sketch(g.data(), S, S, p, 1);
+    p.widths = true;
+    rows = 0;
+    for (int r = 0; r < S; ++r) rows += plain[static_cast<std::size_t>(r) * S + S / 2] > 0.5f;
+    EXPECT_NEAR(rows, 2 * 8 + 1, 1) << road_px << " px road, plain sketch";
+  }
+}

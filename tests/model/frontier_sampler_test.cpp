@@ -301,6 +301,12 @@ TEST(Frontier, SketchOfAWindowIsTheRouteCorridor) {
   EXPECT_EQ(sk.slice(1, 1, 6).abs().sum().item<float>(), 0.0f);
   // A window far from the route has an empty sketch.
   EXPECT_EQ(fs.sketch_window(route, 0, 40).sum().item<float>(), 0.0f);
+  // A wide road's corridor: 8 m = 16 px, reaching the window from the tokens beside it.
+  auto wide = fs.sketch_window(route, 0, 0, kRoadWidthCorridor_m[2])[0][0];
+  for (int r = 0; r < 32; ++r) {
+    const float want = std::abs(r + 0.5 - 10.0) <= 16.0 ? 1.0f : 0.0f;
+    EXPECT_EQ(wide[r][5].item<float>(), want) << r;
+  }
 }
 
 TEST(Frontier, SketchModelSteersRouteFollowing) {
@@ -343,5 +349,33 @@ TEST(Frontier, SketchModelSteersRouteFollowing) {
   EXPECT_EQ(favourite, tokens);
   EXPECT_GT(differs, 0);  // unsteered, other codes are drawn
   opt.sketch_weight = -1;
+  EXPECT_THROW(opt.check(), InputError);
+}
+
+TEST(Frontier, WidthCodedSketchDrawsTheRouteInClasses) {
+  torch::manual_seed(1);
+  VQAutoencoder prior(PriorConfig::tiny());
+  auto cfg = TransformerConfig::tiny();
+  cfg.window = 8;
+  FrontierSampler fs(prior, TokenTransformer(cfg));
+  fs.set_sketch_model(sure_sketch_model(prior->config(), 7));
+  Route route = straight_route(3000.0);
+  FrontierOptions opt;
+  opt.width = 4;
+  opt.step = 16;
+  opt.follow_route = true;
+  TokenCanvas plain;
+  FrontierStats p = fs.sample(route, plain, opt);
+  EXPECT_EQ(p.route_width_m, std::vector<double>(3, 0.0));  // a plain sketch: no classes
+  opt.sketch_widths = true;
+  TokenCanvas a;
+  FrontierStats st = fs.sample(route, a, opt);
+  ASSERT_EQ(st.route_width_m.size(), 3u);
+  EXPECT_NEAR(st.route_width_m[0] + st.route_width_m[1] + st.route_width_m[2], 3000.0, 1e-6);
+  opt.road_width = 2;
+  TokenCanvas w;
+  st = fs.sample(route, w, opt);
+  EXPECT_EQ(st.route_width_m, (std::vector<double>{0.0, 0.0, 3000.0}));
+  opt.road_width = 3;
   EXPECT_THROW(opt.check(), InputError);
 }

@@ -48,6 +48,7 @@ struct GenerateArgs {
   std::string sketch_model =
       (fs::path(MAPPRIOR_ASSETS_DIR) / "models" / "sampler-sketch.safetensors").string();
   std::string follow_with = "sketch";  // sketch | codes | both
+  std::string road_width = "auto";     // auto | narrow | medium | wide (width-coded sketch models)
   std::string out;
   bool unconditional = false;
   bool follow_route = false;  // the default; the flag only says so explicitly
@@ -196,9 +197,17 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
                   "--out RUN, or pass --follow-with codes");
     std::string sketch_mode;
     TokenTransformer sketch = load_sampler(a.sketch_model, &sketch_mode);
-    if (sketch_mode != "refine-sketch-1step")
+    if (sketch_mode != "refine-sketch-1step" && sketch_mode != "refine-sketch-widths-1step")
       throw ModelError(a.sketch_model + ": a '" + sketch_mode + "' model, not the sketch model "
-                       "(train sampler --mode refine --preset sketch --one-step)");
+                       "(train sampler --mode refine --preset sketch-widths --one-step)");
+    frontier.sketch_widths = sketch_mode == "refine-sketch-widths-1step";
+    frontier.road_width = -1;
+    for (int k = 0; k < kRoadWidthClasses; ++k)
+      if (a.road_width == kRoadWidthNames[k]) frontier.road_width = k;
+    if (frontier.road_width >= 0 && !frontier.sketch_widths)
+      throw InputError("--road-width " + a.road_width + ": " + a.sketch_model + " draws every road "
+                       "alike (a --preset sketch model); pass a --preset sketch-widths model or "
+                       "leave --road-width at auto");
     auto card = read_safetensors_metadata(a.sketch_model);
     auto it = card.find(kCardKey);
     if (it != card.end()) {
@@ -319,6 +328,13 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
                      {"sketch_weight", a.frontier.sketch_weight},
                      {"side_streets_m", a.frontier.side_streets},
                      {"side_streets", st.side_streets},
+                     {"road_width", use_sketch && frontier.sketch_widths ? nlohmann::json(a.road_width)
+                                                                          : nlohmann::json(nullptr)},
+                     {"route_width_m", use_sketch && frontier.sketch_widths
+                                           ? nlohmann::json{{"narrow", st.route_width_m[0]},
+                                                            {"medium", st.route_width_m[1]},
+                                                            {"wide", st.route_width_m[2]}}
+                                           : nlohmann::json(nullptr)},
                      {"temperature", frontier.sampling.temperature},
                      {"top_k", a.frontier.sampling.top_k},
                      {"top_p", a.frontier.sampling.top_p},
@@ -400,6 +416,12 @@ void register_generate(CLI::App& app, Registry& reg) {
   cmd->add_option("--side-streets", a->frontier.side_streets,
                   "Route following with the sketch: procedural side streets drawn into the sketch, "
                   "on average this many metres apart (0 = none)");
+  cmd->add_option("--road-width", a->road_width,
+                  "Route following with a width-coded sketch model: the route's road width class "
+                  "(narrow: up to 2 lanes, medium: 3, wide: 4 or more), or auto: stretches of "
+                  "400-1600 m drawn with the training data's shares (side streets are always drawn "
+                  "so)")
+      ->check(CLI::IsMember({"auto", "narrow", "medium", "wide"}));
   cmd->add_option("--min-drivable", a->min_drivable,
                   "Route following: the least mean drivable fraction a code needs under the route")
       ->check(CLI::Range(0.0, 1.0));

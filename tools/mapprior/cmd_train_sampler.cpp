@@ -55,8 +55,9 @@ void register_train_sampler(CLI::App& train, Registry& reg) {
   auto init = std::make_shared<std::string>();
   cmd->add_option("--preset", o->preset,
                   "refine: what makes y' of a window: camera, lidar or fused (simulated perception), "
-                  "or sketch (its road centre lines as corridors: generate's sketch model)")
-      ->check(CLI::IsMember({"camera", "lidar", "fused", "sketch"}));
+                  "sketch (its road centre lines as corridors: generate's sketch model) or "
+                  "sketch-widths (corridors as wide as each road's width class: narrow, medium, wide)")
+      ->check(CLI::IsMember({"camera", "lidar", "fused", "sketch", "sketch-widths"}));
   cmd->add_flag("--one-step", o->one_step, "refine: the one-step variant (all tokens in one pass)");
   cmd->add_flag("!--no-features", o->features, "refine: no features x (the ablation)");
   cmd->add_option("--output-loss", o->output_loss,

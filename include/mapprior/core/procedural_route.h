@@ -42,6 +42,20 @@ Route curvy_route(double length, const CurvyRouteOptions& options = {});
 std::vector<Polyline> side_streets(const Route& route, double spacing, double length,
                                    std::uint64_t seed);
 
+// Road width classes (core/sketch.h) along a route, for width-coded sketches: stretches of 400 to
+// 1 600 m (roads change class at junctions, not every block), each of a class drawn with
+// probabilities `shares` (kRoadWidthClasses of them, summing to 1). A class >= 0 in `fixed`
+// gives the whole route that class. Covers [0, route.length()] in order; seeded, a stream of
+// its own. Throws InputError for shares that are negative or sum to 0.
+struct WidthStretch {
+  double s0 = 0, s1 = 0;  // arc lengths
+  int width_class = 0;
+};
+std::vector<WidthStretch> width_stretches(const Route& route, const std::vector<double>& shares,
+                                          std::uint64_t seed, int fixed = -1);
+// A class drawn with probabilities `shares` from u in [0, 1).
+int draw_width_class(const std::vector<double>& shares, double u);
+
 // The longest route generate takes, in metres: beyond it even a narrow strip's raster would not
 // fit in memory (and a curvy route's vertices alone would take gigabytes).
 constexpr double kMaxRouteLength = 10'000'000.0;

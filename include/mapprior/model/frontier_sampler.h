@@ -24,6 +24,7 @@
 
 #include "mapprior/core/layout_raster.h"
 #include "mapprior/core/route.h"
+#include "mapprior/core/sketch.h"
 #include "mapprior/model/route_guide.h"
 #include "mapprior/model/sampling.h"
 #include "mapprior/model/token_canvas.h"
@@ -67,6 +68,12 @@ struct FrontierOptions {
   // drawn into the sketch only, on average this many metres apart along the route; 0 = none.
   // They run width / 2 + 16 m from the route, out of the strip.
   double side_streets = 80.0;
+  // Width-coded sketch models (--preset sketch-widths; generate sets it from the model's card):
+  // the route and each side street are drawn at a road width class (core/sketch.h), the route
+  // in seeded stretches (core/procedural_route.h width_stretches) of classes drawn with the
+  // train windows' shares (kRoadWidthShare), or all of it at `road_width` when that is >= 0.
+  bool sketch_widths = false;
+  int road_width = -1;        // -1 = drawn per stretch; 0 narrow, 1 medium, 2 wide
   // 0: keep only the codes drivable under the route (a hard mask); > 0: add this times
   // log(drivable fraction) to their logits instead, so a likely code that is less drivable
   // can still win.
@@ -85,6 +92,8 @@ struct FrontierStats {
   long guided = 0;           // tokens sampled under the route with the route guide's mask
   long sketched = 0;         // tokens sampled with the sketch model's log-probabilities
   long side_streets = 0;     // procedural side streets drawn into the sketch
+  // Route metres drawn at each road width class (FrontierOptions::sketch_widths; else all 0).
+  std::vector<double> route_width_m;
   long cleanup_windows = 0;  // of which centred on strip tokens the route windows missed
   long sampled = 0;          // tokens sampled (strip and the context before them)
   long fed = 0;              // known tokens fed as context
@@ -174,8 +183,10 @@ class FrontierSampler {
   // The sketch that route following gives the sketch model for the window whose top-left token
   // is (col0, row0): [1, 6, S, S], the route's corridor (SketchParams::corridor_m) in the
   // drivable plane, 0 elsewhere.
-  torch::Tensor sketch_window(const Route& route, std::int64_t col0, std::int64_t row0) const {
-    return route_sketch(route_pieces({route.points()}), col0, row0);
+  // radius_m: the corridor's half width (a width class's kRoadWidthCorridor_m).
+  torch::Tensor sketch_window(const Route& route, std::int64_t col0, std::int64_t row0,
+                              double radius_m = SketchParams{}.corridor_m) const {
+    return route_sketch(route_pieces({{route.points(), radius_m}}), col0, row0);
   }
   // Which sub-cells (route_guide.h) of each token the route's centre line crosses, by (col, row).
   using RouteCells = std::map<std::pair<std::int64_t, std::int64_t>, std::uint16_t>;
@@ -189,10 +200,23 @@ class FrontierSampler {
   RouteGuide guide_;
   TokenTransformer sketch_{nullptr};
 
-  // Polylines (the route, side streets) cut into pieces of at most half a token, by the token
-  // of each piece's midpoint.
-  using RoutePieces = std::map<std::pair<std::int64_t, std::int64_t>, std::vector<std::pair<Vec2, Vec2>>>;
-  RoutePieces route_pieces(const std::vector<Polyline>& lines) const;
+  // A line of the sketch (the route or a stretch of it, a side street) and its corridor's half
+  // width; a piece of one.
+  struct SketchLine {
+    Polyline points;
+    double radius_m = 4.0;
+  };
+  struct SketchPiece {
+    Vec2 a, b;
+    double radius_m = 4.0;
+  };
+  // Sketch lines cut into pieces of at most half a token, by the token of each piece's midpoint.
+  using RoutePieces = std::map<std::pair<std::int64_t, std::int64_t>, std::vector<SketchPiece>>;
+  RoutePieces route_pieces(const std::vector<SketchLine>& lines) const;
+  // What route following draws into the sketch: the route (at its stretches' widths when
+  // opt.sketch_widths) and the side streets; fills st's side_streets and route_width_m.
+  std::vector<SketchLine> sketch_lines(const Route& route, const FrontierOptions& opt,
+                                       FrontierStats* st) const;
   // The sketch of the route in window (col0, row0): [1, 6, S, S], corridors in the drivable plane.
   torch::Tensor route_sketch(const RoutePieces& pieces, std::int64_t col0, std::int64_t row0) const;
 

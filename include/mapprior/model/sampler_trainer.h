@@ -50,7 +50,8 @@ struct SamplerTrainOptions {
   // --mode refine (refine.h): T(z', x) trained on simulated perception of the train windows.
   // Perception preset (core/perception.h) that makes y' of each train window, or "sketch":
   // y' is the window's road centre lines drawn as corridors (core/sketch.h), for the sketch
-  // model that `generate` follows a route with (features are then y' pooled, range 0).
+  // model that `generate` follows a route with (features are then y' pooled, range 0), or
+  // "sketch-widths": the same with each corridor as wide as its road's width class.
   std::string preset = "lidar";
   bool one_step = false;         // the one-step variant (all tokens from one pass)
   bool features = true;          // the features x (false: the no-features ablation)
