@@ -9,6 +9,7 @@
 
 #include "mapprior/core/error.h"
 #include "mapprior/core/interrupt.h"
+#include "mapprior/core/islands.h"
 #include "mapprior/core/log.h"
 #include "mapprior/core/map_source.h"
 #include "mapprior/core/procedural_route.h"
@@ -79,6 +80,8 @@ void FrontierOptions::check() const {
   if (!(side_streets == 0 || (side_streets >= 10 && side_streets <= 100000)))
     throw InputError("--side-streets must be 0 (none) or 10..100000 metres");
   if (sampling_threads < 0) throw InputError("--sampling-threads must be >= 0");
+  if (!(min_island_m2 >= 0 && min_island_m2 <= 10000))
+    throw InputError("--min-island must be in 0..10000 m² (0 keeps every island)");
   if (road_width < -1 || road_width >= kRoadWidthClasses)
     throw InputError("road width class must be -1 (drawn per stretch) or 0.." +
                      std::to_string(kRoadWidthClasses - 1));
@@ -675,6 +678,8 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
     tile_set.emplace(lo.row + (c.row - lo.row) / core * core, lo.col + (c.col - lo.col) / core * core);
   Progress bar("decoding", tile_set.size(), "tiles");
   auto idx = torch::empty({1, T, T}, torch::kLong);
+  const double px_m2 = kMetersPerPixel * kMetersPerPixel;
+  const std::size_t island_px = static_cast<std::size_t>(std::ceil(opt.min_island_m2 / px_m2));
   for (auto [r0, c0] : tile_set) {
     auto a = idx.accessor<long, 3>();
     for (int r = 0; r < T; ++r)
@@ -689,10 +694,33 @@ void FrontierSampler::decode_tiles(const TokenCanvas& canvas, const TokenStrip& 
     tile.cols = static_cast<int>(std::min<std::int64_t>(core, hi.col + 1 - c0));
     tile.rows = static_cast<int>(std::min<std::int64_t>(core, hi.row + 1 - r0));
     tile.pixels_per_token = ppt_;
-    auto crop = logits[0]
-                    .slice(1, m * ppt_, (m + tile.rows) * ppt_)
-                    .slice(2, m * ppt_, (m + tile.cols) * ppt_);
-    auto bytes = (crop > 0).to(torch::kUInt8).mul_(255).contiguous();
+    auto on = (logits[0] > 0).to(torch::kUInt8).contiguous();  // [C, T * ppt, T * ppt]
+    if (island_px > 0) {
+      // Islands are judged on the whole decoded tile, margin included, so that one that leaves
+      // the core is seen whole (and one reaching the tile's border is kept).
+      const int P = T * ppt_;
+      std::uint8_t* planes = on.data_ptr<std::uint8_t>();
+      BinaryMask road(P, P);
+      const std::size_t plane = static_cast<std::size_t>(P) * P;
+      std::uint8_t* drivable = planes + static_cast<std::size_t>(LayoutClass::kDrivable) * plane;
+      std::copy(drivable, drivable + plane, road.data.begin());
+      std::vector<int> firsts;
+      const BinaryMask gone = remove_islands(road, island_px, &firsts);
+      for (LayoutClass c : {LayoutClass::kDrivable, LayoutClass::kPedCrossing, LayoutClass::kStopLine,
+                            LayoutClass::kDivider}) {
+        if (firsts.empty()) break;
+        std::uint8_t* p = planes + static_cast<std::size_t>(c) * plane;
+        for (std::size_t i = 0; i < plane; ++i)
+          if (gone.data[i]) p[i] = 0;
+      }
+      // Counted by the tile whose core holds an island's first pixel, so each is counted once.
+      for (int i : firsts) {
+        const int r = i / P - m * ppt_, c = i % P - m * ppt_;
+        tile.islands += r >= 0 && c >= 0 && r < tile.rows * ppt_ && c < tile.cols * ppt_;
+      }
+    }
+    auto crop = on.slice(1, m * ppt_, (m + tile.rows) * ppt_).slice(2, m * ppt_, (m + tile.cols) * ppt_);
+    auto bytes = crop.mul(255).contiguous();
     tile.layers.assign(bytes.data_ptr<std::uint8_t>(), bytes.data_ptr<std::uint8_t>() + bytes.numel());
     sink(tile);
     bar.tick();
@@ -723,12 +751,15 @@ FrontierSampler::MapExtent FrontierSampler::map_extent(const Route& route,
 
 void FrontierSampler::decode_to(const TokenCanvas& canvas, const Route& route,
                                 const FrontierOptions& opt,
-                                const std::function<void(int x0, int y0, LayoutRaster& tile)>& sink) {
+                                const std::function<void(int x0, int y0, LayoutRaster& tile)>& sink,
+                                long* islands) {
   const double t = token_size();
+  if (islands) *islands = 0;
   const MapExtent e = map_extent(route, opt);
   TokenStrip strip = strip_tokens(route, sampled_strip_width(opt.width, t), t);
   const StripMask band(route, opt.width);
   decode_tiles(canvas, strip, opt, [&](const DecodedTile& d) {
+    if (islands) *islands += d.islands;
     const int tw = d.cols * ppt_, th = d.rows * ppt_;
     const int x0 = static_cast<int>((d.col0 - e.lo.col) * ppt_);
     const int y0 = static_cast<int>((d.row0 - e.lo.row) * ppt_);

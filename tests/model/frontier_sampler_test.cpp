@@ -267,6 +267,37 @@ TEST(Frontier, DecodedRasterFollowsTheRoute) {
   for (const auto& tk : strip.order) EXPECT_TRUE(covered.count({tk.col, tk.row}));
 }
 
+TEST(Frontier, DecodingRemovesDrivableIslands) {
+  FrontierSampler fs = tiny_sampler();
+  Route route = straight_route(80.0);
+  FrontierOptions opt;
+  opt.width = 16;
+  opt.seed = 2;
+  TokenCanvas canvas;
+  fs.sample(route, canvas, opt);
+  opt.min_island_m2 = 0;
+  LayoutRaster all = fs.decode(canvas, route, opt);
+  long none = -1, some = -1;
+  fs.decode_to(canvas, route, opt, [](int, int, LayoutRaster&) {}, &none);
+  EXPECT_EQ(none, 0);
+  opt.min_island_m2 = 25;  // 100 px: most of an untrained prior's specks
+  LayoutRaster kept = fs.decode(canvas, route, opt);
+  fs.decode_to(canvas, route, opt, [](int, int, LayoutRaster&) {}, &some);
+  EXPECT_GT(some, 0);
+  long removed = 0;
+  for (int c = 0; c < kNumClasses; ++c)
+    for (std::size_t i = 0; i < all.plane_size(); ++i) {
+      // Only drivable area and the paint on it go; nothing appears.
+      ASSERT_LE(kept.plane(c)[i], all.plane(c)[i]);
+      const bool paint_or_road = c == 0 || c == 1 || c == 3 || c == 5;
+      if (!paint_or_road) ASSERT_EQ(kept.plane(c)[i], all.plane(c)[i]);
+      if (c == 0) removed += kept.plane(c)[i] != all.plane(c)[i];
+      // Paint goes only where drivable area went.
+      if (c != 0 && kept.plane(c)[i] != all.plane(c)[i]) ASSERT_NE(kept.plane(0)[i], all.plane(0)[i]);
+    }
+  EXPECT_GT(removed, some);  // every island has at least one pixel (most have several)
+}
+
 namespace {
 
 // A one-step refine model of the tiny prior whose every cell strongly prefers code `favourite`

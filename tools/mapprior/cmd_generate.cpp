@@ -272,6 +272,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
   map_geo.crs = geo.crs;
   map_geo.crs_offset = geo.crs_offset;
   AtomicFile spool_file(fs::path(a.out) / "map.spool.tif");  // never committed: a temporary
+  long islands = 0;  // drivable islands the decoder removed (--min-island)
   std::map<std::string, std::string> tags;
   // Only deterministic values: the same seed, models and route give byte-identical files.
   tags["MAPPRIOR_PRIOR_ID"] = prior_id;
@@ -292,7 +293,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
                    tile_px % 16 == 0 ? tile_px : 256);
     spool.set_metadata(tags);
     fs.decode_to(canvas, route, a.frontier,
-                 [&](int x0, int y0, LayoutRaster& tile) { spool.write(x0, y0, tile); });
+                 [&](int x0, int y0, LayoutRaster& tile) { spool.write(x0, y0, tile); }, &islands);
     spool.close();
   }
   const GeoTiffSource map(spool_file.temp_path());
@@ -346,6 +347,8 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
                      {"windows", st.windows},
                      {"cleanup_windows", st.cleanup_windows},
                      {"sampled_tokens", st.sampled},
+                     {"min_island_m2", a.frontier.min_island_m2},
+                     {"islands_removed", islands},
                      {"fed_tokens", st.fed},
                      {"canvas_chunks", canvas.chunk_count()},
                      {"canvas_bytes", canvas.memory_bytes()}};
@@ -422,6 +425,11 @@ void register_generate(CLI::App& app, Registry& reg) {
                   "400-1600 m drawn with the training data's shares (side streets are always drawn "
                   "so)")
       ->check(CLI::IsMember({"auto", "narrow", "medium", "wide"}));
+  cmd->add_option("--min-island", a->frontier.min_island_m2,
+                  "Decoding: drivable islands (specks off the roads, touching nothing) smaller than "
+                  "this many m² are removed with their paint; real maps have almost none between 1 "
+                  "and 64 m². 0 keeps them")
+      ->check(CLI::Range(0.0, 10000.0));
   cmd->add_option("--min-drivable", a->min_drivable,
                   "Route following: the least mean drivable fraction a code needs under the route")
       ->check(CLI::Range(0.0, 1.0));

@@ -80,6 +80,10 @@ struct FrontierOptions {
   double guide_strength = 0.0;
   SamplingOptions sampling;   // temperature, top-k, top-p
   std::uint64_t seed = 1;     // the same seed, models and route give the same canvas
+  // Decoding: drivable islands (8-connected components clear of the decoded tile's border,
+  // core/islands.h) smaller than this are removed, with the paint on them; real maps have
+  // almost none between 1 and 64 m². 0 keeps them.
+  double min_island_m2 = 64.0;
   int tile = 16;              // decoding tile side in tokens
   int margin = 2;             // tokens decoded around each tile and discarded (no seams)
   void check() const;         // throws InputError naming the option
@@ -118,6 +122,7 @@ struct DecodedTile {
   std::int64_t col0 = 0, row0 = 0;
   int cols = 0, rows = 0, pixels_per_token = 0;
   std::vector<std::uint8_t> layers;
+  long islands = 0;  // drivable islands removed (FrontierOptions::min_island_m2) touching the core
 };
 
 class FrontierSampler {
@@ -170,8 +175,10 @@ class FrontierSampler {
   MapExtent map_extent(const Route& route, const FrontierOptions& opt) const;
   // decode() a tile at a time, for maps too large for memory: each tile as a georeferenced
   // raster with the strip's nodata mask, and its pixel offset in map_extent()'s raster.
+  // *islands (when given) gets the drivable islands removed (FrontierOptions::min_island_m2).
   void decode_to(const TokenCanvas& canvas, const Route& route, const FrontierOptions& opt,
-                 const std::function<void(int x0, int y0, LayoutRaster& tile)>& sink);
+                 const std::function<void(int x0, int y0, LayoutRaster& tile)>& sink,
+                 long* islands = nullptr);
   std::int32_t empty_code() const { return empty_code_; }
   // The code statistics that route following uses (FrontierOptions::follow_route).
   void set_route_guide(RouteGuide guide) { guide_ = std::move(guide); }
