@@ -65,7 +65,7 @@ void write_prior_config(const fs::path& p, int codes) {
 // Tiny models, trained for one step each, shared by the tests of this file.
 struct Models {
   TempDir dir;
-  fs::path prior, prior32, sampler, guide, guide32, sketch, sketch32;
+  fs::path prior, prior32, sampler, guide, guide32, sketch, sketch32, sketch_plain;
   std::string error;
   Models() {
     write_dataset(dir / "ds");
@@ -89,16 +89,23 @@ struct Models {
                 dir);
     if (r.code != 0) error += "train sampler: " + r.err;
     sampler = dir / "s" / "sampler.safetensors";
-    // Sketch models (one-step refine models on centre-line sketches), for each prior.
-    for (auto [p, run] : {std::pair{prior, std::string("sk")}, std::pair{prior32, std::string("sk32")}}) {
-      r = run_cli("train sampler --mode refine --preset sketch --one-step --output-loss 0 --prior " +
-                      p.string() + " --out " + (dir / run).string() + " --config " +
+    // Sketch models (one-step refine models on centre-line sketches): width-coded as shipped,
+    // for each prior, and a plain one.
+    struct SketchRun {
+      fs::path prior;
+      std::string run, preset;
+    };
+    for (const SketchRun& k : {SketchRun{prior, "sk", "sketch-widths"}, SketchRun{prior32, "sk32", "sketch-widths"},
+                               SketchRun{prior, "skp", "sketch"}}) {
+      r = run_cli("train sampler --mode refine --preset " + k.preset + " --one-step --output-loss 0 --prior " +
+                      k.prior.string() + " --out " + (dir / k.run).string() + " --config " +
                       (dir / "sampler.json").string() + common + "--val-batch 2",
                   dir);
-      if (r.code != 0) error += "train sampler --preset sketch: " + r.err;
+      if (r.code != 0) error += "train sampler --preset " + k.preset + ": " + r.err;
     }
     sketch = dir / "sk" / "sampler.safetensors";
     sketch32 = dir / "sk32" / "sampler.safetensors";
+    sketch_plain = dir / "skp" / "sampler.safetensors";
     guide = dir / "guide.safetensors";
     guide32 = dir / "guide32.safetensors";
     for (auto [p, g] : {std::pair{prior, guide}, std::pair{prior32, guide32}}) {
@@ -309,8 +316,8 @@ TEST(Generate, FollowRouteWithTheSketchModel) {
   EXPECT_EQ(run["models"]["sketch_model"]["id"].get<std::string>().size(), 16u);
   EXPECT_TRUE(run["models"]["route_guide"].is_null());
   // With the sketch the product of two experts is sharper than either: the default temperature
-  // is 1.25 (1 unconditionally, above), and --temperature still rules.
-  EXPECT_FLOAT_EQ(run["sampling"]["temperature"].get<float>(), 1.25f);
+  // is 1.5 (1 unconditionally, above), and --temperature still rules.
+  EXPECT_FLOAT_EQ(run["sampling"]["temperature"].get<float>(), 1.5f);
   auto cold = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
                           " --side-streets 60 --temperature 1 --out " + (tmp / "t1").string(),
                       tmp);
@@ -352,6 +359,56 @@ TEST(Generate, FollowRouteWithTheSketchModel) {
                             tmp);
   EXPECT_NE(bad_weight.code, 0);
   EXPECT_TRUE(has(bad_weight.err, "--sketch-weight")) << bad_weight.err;
+  // A plain sketch model draws every road alike: no --road-width for it.
+  auto plain_wide = run_cli("generate" + args + " --sketch-model " + models().sketch_plain.string() +
+                                " --road-width wide --out " + (tmp / "pw").string(),
+                            tmp);
+  EXPECT_EQ(plain_wide.code, 3) << plain_wide.err;  // InputError
+  EXPECT_TRUE(has(plain_wide.err, "--road-width") && has(plain_wide.err, "sketch-widths")) << plain_wide.err;
+  EXPECT_EQ(count_entries(tmp / "pw"), 0);
+}
+
+TEST(Generate, RoadWidthClassesOfTheSketch) {
+  ASSERT_EQ(models().error, "");
+  TempDir tmp;
+  const std::string args = " --length 400m --route straight --seed 3 --step 8 --width 12 "
+                           "--formats geotiff" + model_args();
+  auto width_m = [](const nlohmann::json& run, const char* k) {
+    return run["sampling"]["route_width_m"][k].get<double>();
+  };
+  auto a = run_cli("generate" + args + " --sketch-model " + models().sketch.string() + " --out " +
+                       (tmp / "auto").string(),
+                   tmp);
+  ASSERT_EQ(a.code, 0) << a.err;
+  auto run = nlohmann::json::parse(slurp(tmp / "auto" / "run.json"));
+  EXPECT_EQ(run["sampling"]["road_width"], "auto");
+  EXPECT_NEAR(width_m(run, "narrow") + width_m(run, "medium") + width_m(run, "wide"), 400.0, 1e-6);
+  EXPECT_GE(run["sampling"]["islands_removed"].get<long>(), 0);
+  EXPECT_DOUBLE_EQ(run["sampling"]["min_island_m2"].get<double>(), 64.0);
+  auto w = run_cli("generate" + args + " --sketch-model " + models().sketch.string() +
+                       " --road-width wide --min-island 0 --out " + (tmp / "wide").string(),
+                   tmp);
+  ASSERT_EQ(w.code, 0) << w.err;
+  auto rw = nlohmann::json::parse(slurp(tmp / "wide" / "run.json"));
+  EXPECT_EQ(rw["sampling"]["road_width"], "wide");
+  EXPECT_DOUBLE_EQ(width_m(rw, "wide"), 400.0);
+  EXPECT_EQ(rw["sampling"]["islands_removed"].get<long>(), 0);
+  EXPECT_NE(slurp(tmp / "wide" / "map.tif"), slurp(tmp / "auto" / "map.tif"));
+  // A plain sketch model: no classes in run.json.
+  auto p = run_cli("generate" + args + " --sketch-model " + models().sketch_plain.string() + " --out " +
+                       (tmp / "plain").string(),
+                   tmp);
+  ASSERT_EQ(p.code, 0) << p.err;
+  auto rp = nlohmann::json::parse(slurp(tmp / "plain" / "run.json"));
+  EXPECT_TRUE(rp["sampling"]["road_width"].is_null());
+  EXPECT_TRUE(rp["sampling"]["route_width_m"].is_null());
+  for (const char* bad : {"--road-width huge", "--min-island -1"}) {
+    auto r = run_cli("generate" + args + " --sketch-model " + models().sketch.string() + " " + bad +
+                         " --out " + (tmp / "bad").string(),
+                     tmp);
+    EXPECT_NE(r.code, 0) << bad;
+    EXPECT_EQ(count_entries(tmp / "bad"), 0) << bad;
+  }
 }
 
 TEST(Generate, InfoReadsSamplersAndRouteGuides) {
