@@ -106,10 +106,11 @@ void require_model(const std::string& path, const char* what, const char* train)
 
 // The sampling temperature with the sketch when --temperature is not given. Adding weight 1.5
 // times the sketch model's log-probabilities to the sampler's makes a product of two experts,
-// sharper than either, and it drew about half the real share of crossings and stop lines;
-// 1.25 gave layout statistics nearer the real ones and no worse MMDs, on 10 km routes measured
-// against train windows (docs/realism.md, "Sampler and temperature (session 7)").
-constexpr float kSketchTemperature = 1.25f;
+// sharper than either, and it drew about half the real share of crossings and stop lines.
+// Chosen on 10 km routes measured against train windows: 1.25 with the plain sketch model
+// (docs/realism.md, "Sampler and temperature (session 7)"), 1.5 with the width-coded one, whose
+// specks the decoder's island removal now takes away ("Width-coded sketches (session 8)").
+constexpr float kSketchTemperature = 1.5f;
 
 int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
                  const CLI::Option* temperature_opt) {
@@ -193,7 +194,7 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
     frontier.sampling.temperature = kSketchTemperature;
   if (use_sketch) {
     require_model(a.sketch_model, "sketch model",
-                  "mapprior train sampler --mode refine --preset sketch --one-step --prior P --data D "
+                  "mapprior train sampler --mode refine --preset sketch-widths --one-step --prior P --data D "
                   "--out RUN, or pass --follow-with codes");
     std::string sketch_mode;
     TokenTransformer sketch = load_sampler(a.sketch_model, &sketch_mode);
