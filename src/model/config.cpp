@@ -63,6 +63,7 @@ void PriorConfig::check() const {
            std::to_string(groups) + ")");
   for (int r : res_blocks)
     if (r < 0) fail("res_blocks entries must be >= 0");
+  if (decoder_head_blocks < 0 || decoder_head_blocks > 8) fail("decoder_head_blocks must be in 0..8");
   int s = stages();
   if (s > 16) fail("channels has " + std::to_string(s) + " levels; at most 16 (one halving each)");
   if (image_size <= 0 || image_size % (1 << s) != 0)
@@ -93,6 +94,7 @@ void PriorConfig::check() const {
 nlohmann::json PriorConfig::to_json() const {
   return {{"in_channels", in_channels},     {"image_size", image_size},
           {"channels", channels},           {"res_blocks", res_blocks},
+          {"decoder_head_blocks", decoder_head_blocks},
           {"groups", groups},               {"codebook_size", codebook_size},
           {"code_dim", code_dim},           {"beta", beta},
           {"restart_every", restart_every}, {"class_weight", class_weight},
@@ -119,6 +121,7 @@ PriorConfig PriorConfig::from_json(const nlohmann::json& j) {
   get(j, "image_size", c.image_size);
   get(j, "channels", c.channels);
   get(j, "res_blocks", c.res_blocks);
+  get(j, "decoder_head_blocks", c.decoder_head_blocks);
   get(j, "groups", c.groups);
   get(j, "codebook_size", c.codebook_size);
   get(j, "code_dim", c.code_dim);

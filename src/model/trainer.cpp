@@ -142,6 +142,7 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
   // Config: the checkpoint's when resuming (a --config must then agree), else --config or defaults.
   torch::serialize::InputArchive ckpt;
   PriorConfig cfg;
+  PriorConfig init_cfg;  // the config of --init (cfg may grow its decoder head)
   std::optional<PriorConfig> given;
   if (!opt.config.empty()) {
     try {
@@ -159,9 +160,17 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
                        ckpt_path.string() + "); drop --config when resuming");
   } else if (!opt.init.empty()) {
     cfg = PriorConfig::from_json(read_model_card(opt.init)["config"]);
-    if (given && given->to_json() != cfg.to_json())
-      throw InputError(opt.config.string() + ": differs from the config of --init " +
-                       opt.init.string() + "; drop --config when fine-tuning");
+    init_cfg = cfg;
+    if (given) {
+      // A --config may grow the decoder's head (decoder_head_blocks), and change nothing else.
+      PriorConfig same = *given;
+      same.decoder_head_blocks = cfg.decoder_head_blocks;
+      if (same.to_json() != cfg.to_json() || given->decoder_head_blocks < cfg.decoder_head_blocks)
+        throw InputError(opt.config.string() + ": differs from the config of --init " +
+                         opt.init.string() + "; drop --config when fine-tuning, or change only "
+                         "decoder_head_blocks (upwards) to grow the decoder");
+      cfg = *given;
+    }
   } else if (given) {
     cfg = *given;
   }
@@ -184,10 +193,26 @@ PriorTrainResult train_prior(const PriorTrainOptions& opt) {
   bool decoder_only = opt.decoder_only;
   nlohmann::json code_ids = nlohmann::json::array();
   if (!opt.init.empty()) {
-    VQAutoencoder init = load_prior(opt.init, &cfg);
+    VQAutoencoder init = load_prior(opt.init, &init_cfg);
     torch::NoGradGuard ng;
     auto src = module_tensors(*init);
-    load_module_tensors(*model, src, opt.init.string());
+    if (cfg.decoder_head_blocks == init_cfg.decoder_head_blocks) {
+      load_module_tensors(*model, src, opt.init.string());
+    } else {
+      // Growing the head: every tensor of --init is copied; the new head blocks keep their
+      // identity start, so the grown prior decodes exactly as --init does at step 0.
+      auto mine = module_tensors(*model);
+      for (auto& [name, dst] : mine) {
+        auto it = src.find(name);
+        if (it != src.end() && it->second.sizes() == dst.sizes()) {
+          dst.copy_(it->second.to(dst.device(), dst.scalar_type()));
+        } else if (name.rfind("decoder.head.", 0) != 0) {
+          throw ModelError(opt.init.string() + ": tensor '" + name + "' is missing or has another shape");
+        }
+      }
+      log::info() << "growing the decoder head from " << init_cfg.decoder_head_blocks << " to "
+                  << cfg.decoder_head_blocks << " blocks";
+    }
     model->to(dev);
     if (decoder_only) code_ids = prior_code_ids(opt.init);
     log::info() << "starting from " << opt.init.string()

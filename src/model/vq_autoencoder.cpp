@@ -22,6 +22,12 @@ ResBlockImpl::ResBlockImpl(int in_ch, int out_ch, int groups) {
   if (in_ch != out_ch) skip_ = register_module("skip", conv(in_ch, out_ch, 1));
 }
 
+void ResBlockImpl::zero_residual() {
+  torch::NoGradGuard ng;
+  conv2_->weight.zero_();
+  if (conv2_->bias.defined()) conv2_->bias.zero_();
+}
+
 torch::Tensor ResBlockImpl::forward(const torch::Tensor& x) {
   auto h = conv1_(F::silu(norm1_(x)));
   h = conv2_(F::silu(norm2_(h)));
@@ -66,12 +72,23 @@ DecoderImpl::DecoderImpl(const PriorConfig& cfg) {
   s->push_back(norm(cfg.groups, ch[0]));
   s->push_back(nn::SiLU());
   net_ = register_module("net", s);
+  if (cfg.decoder_head_blocks > 0) {
+    nn::Sequential h;
+    for (int r = 0; r < cfg.decoder_head_blocks; ++r) {
+      ResBlock b(ch[0], ch[0], cfg.groups);
+      b->zero_residual();
+      h->push_back(b);
+    }
+    head_ = register_module("head", h);
+  }
   // Last stage: logits for each pixel of a 2 x 2 block, then depth-to-space.
   conv_out_ = register_module("conv_out", conv(ch[0], cfg.in_channels * 4, 3));
 }
 
 torch::Tensor DecoderImpl::forward(const torch::Tensor& z) {
-  return torch::pixel_shuffle(conv_out_(net_->forward(z)), 2).contiguous();
+  auto h = net_->forward(z);
+  if (head_) h = head_->forward(h);
+  return torch::pixel_shuffle(conv_out_(h), 2).contiguous();
 }
 
 VectorQuantizerImpl::VectorQuantizerImpl(int codebook_size, int code_dim, float beta)

@@ -501,3 +501,70 @@ TEST(Trainer, DecoderOnlyFineTuneKeepsTheCodes) {
   cosine_no_steps.lr_schedule = "cosine";
   EXPECT_THROW(cosine_no_steps.check(), InputError);
 }
+
+TEST(Prior, HeadBlocksStartAsTheIdentity) {
+  torch::manual_seed(3);
+  PriorConfig c = PriorConfig::tiny();
+  VQAutoencoder plain(c);
+  c.decoder_head_blocks = 2;
+  VQAutoencoder grown(c);
+  plain->eval();
+  grown->eval();
+  // Copy every shared tensor; the head is what is left.
+  auto src = module_tensors(*plain);
+  int head = 0;
+  {
+    torch::NoGradGuard ng;
+    for (auto& [name, dst] : module_tensors(*grown)) {
+      if (src.count(name)) dst.copy_(src.at(name));
+      else head += name.rfind("decoder.head.", 0) == 0;
+    }
+  }
+  EXPECT_GT(head, 0);
+  auto idx = torch::randint(c.codebook_size, {2, c.latent_size(), c.latent_size()}, torch::kLong);
+  torch::NoGradGuard ng;
+  EXPECT_TRUE(torch::equal(plain->decode_indices(idx), grown->decode_indices(idx)));
+  c.decoder_head_blocks = -1;
+  EXPECT_THROW(c.check(), ModelError);
+  EXPECT_EQ(PriorConfig::from_json(PriorConfig::tiny().to_json()).decoder_head_blocks, 0);
+}
+
+TEST(Trainer, DecoderOnlyCanGrowTheHead) {
+  TempDir dir;
+  write_dataset(dir / "ds", 32, 24, 6);
+  const fs::path cfg = write_tiny_config(dir.path);
+  auto base = tiny_options(dir / "ds", dir / "base", cfg);
+  base.steps = 3;
+  train_prior(base);
+  const fs::path init = dir / "base" / "prior.safetensors";
+  PriorConfig grown = PriorConfig::tiny();
+  grown.disc_start = -1;
+  grown.decoder_head_blocks = 1;
+  const fs::path gcfg = dir / "grown.json";
+  {
+    std::ofstream f(gcfg);
+    f << grown.to_json().dump();
+  }
+  auto ft = tiny_options(dir / "ds", dir / "ft", gcfg);
+  ft.init = init;
+  ft.decoder_only = true;
+  ft.steps = 5;
+  train_prior(ft);
+  const SafeTensors a = read_safetensors(init), b = read_safetensors(dir / "ft" / "prior.safetensors");
+  for (const auto& [name, t] : a.tensors)
+    if (name.rfind("decoder.", 0) != 0) EXPECT_TRUE(torch::equal(t, b.tensors.at(name))) << name;
+  EXPECT_GT(b.tensors.size(), a.tensors.size());  // the head's tensors
+  EXPECT_EQ(prior_code_ids(dir / "ft" / "prior.safetensors").at(1), weights_id(init));
+  EXPECT_EQ(load_prior(dir / "ft" / "prior.safetensors")->config().decoder_head_blocks, 1);
+  // Any other change to the config is still refused.
+  grown.codebook_size *= 2;
+  {
+    std::ofstream f(gcfg);
+    f << grown.to_json().dump();
+  }
+  auto bad = tiny_options(dir / "ds", dir / "bad", gcfg);
+  bad.init = init;
+  bad.decoder_only = true;
+  bad.steps = 2;
+  EXPECT_THROW(train_prior(bad), InputError);
+}

@@ -26,6 +26,10 @@ struct PriorConfig {
   std::vector<int> channels = {32, 64, 96, 128};
   // Residual blocks at each level (encoder; the decoder mirrors it).
   std::vector<int> res_blocks = {1, 1, 1, 2};
+  // Extra residual blocks at the decoder's last level (channels[0], half resolution), before
+  // its output conv. Each starts as the identity (its last conv zeroed), so a prior can be
+  // grown from one without them and fine-tuned decoder-only: same codes, more decoder.
+  int decoder_head_blocks = 0;
   int groups = 8;           // GroupNorm groups; every channel count must be divisible by it
   int codebook_size = 512;  // K codes
   int code_dim = 64;        // d

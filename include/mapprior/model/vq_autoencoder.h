@@ -19,6 +19,8 @@ class ResBlockImpl : public torch::nn::Module {
  public:
   ResBlockImpl(int in_ch, int out_ch, int groups);
   torch::Tensor forward(const torch::Tensor& x);
+  // Zeroes the last conv, so that the block starts as the identity (same channels only).
+  void zero_residual();
 
  private:
   torch::nn::GroupNorm norm1_{nullptr}, norm2_{nullptr};
@@ -45,6 +47,7 @@ class DecoderImpl : public torch::nn::Module {
 
  private:
   torch::nn::Sequential net_{nullptr};
+  torch::nn::Sequential head_{nullptr};  // PriorConfig::decoder_head_blocks (none: null)
   torch::nn::Conv2d conv_out_{nullptr};
 };
 TORCH_MODULE(Decoder);
