@@ -440,7 +440,7 @@ void register_generate(CLI::App& app, Registry& reg) {
       ->check(CLI::NonNegativeNumber);
   auto* temperature = cmd->add_option(
       "--temperature", a->frontier.sampling.temperature,
-      "Sampling temperature (default: 1.25 when following the route with the sketch, whose "
+      "Sampling temperature (default: 1.5 when following the route with the sketch, whose "
       "product with the sampler is sharper than either; 1 otherwise)");
   cmd->add_option("--top-k", a->frontier.sampling.top_k, "Keep the k most likely codes (0 = all)");
   cmd->add_option("--top-p", a->frontier.sampling.top_p, "Nucleus mass (1 = all)");
