@@ -402,11 +402,13 @@ TEST(Generate, RoadWidthClassesOfTheSketch) {
   auto rp = nlohmann::json::parse(slurp(tmp / "plain" / "run.json"));
   EXPECT_TRUE(rp["sampling"]["road_width"].is_null());
   EXPECT_TRUE(rp["sampling"]["route_width_m"].is_null());
-  for (const char* bad : {"--road-width huge", "--min-island -1"}) {
+  for (const char* bad : {"--road-width huge", "--min-island -1", "--road-width wide --unconditional"}) {
     auto r = run_cli("generate" + args + " --sketch-model " + models().sketch.string() + " " + bad +
                          " --out " + (tmp / "bad").string(),
                      tmp);
     EXPECT_NE(r.code, 0) << bad;
+    const std::string option(bad, std::string(bad).find(' '));
+    EXPECT_TRUE(has(r.err, option)) << bad << ": " << r.err;  // the error names the option
     EXPECT_EQ(count_entries(tmp / "bad"), 0) << bad;
   }
 }

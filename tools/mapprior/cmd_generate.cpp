@@ -192,6 +192,10 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
   const bool use_codes = frontier.follow_route && a.follow_with != "sketch";
   if (use_sketch && !(temperature_opt && temperature_opt->count() > 0))
     frontier.sampling.temperature = kSketchTemperature;
+  if (a.road_width != "auto" && !use_sketch)
+    throw InputError("--road-width " + a.road_width + " draws the route into the sketch, which " +
+                     (a.unconditional ? std::string("--unconditional") : "--follow-with codes") +
+                     " does not use; drop one of them");
   if (use_sketch) {
     require_model(a.sketch_model, "sketch model",
                   "mapprior train sampler --mode refine --preset sketch-widths --one-step --prior P --data D "
