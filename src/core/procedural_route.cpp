@@ -31,10 +31,8 @@ Route straight_route(double length) {
 Route curvy_route(double length, const CurvyRouteOptions& opt) {
   check_length(length);
   opt.check();
-  // std::mt19937_64 is specified bit-exactly; the uniform draws are made by hand, because the
-  // standard distributions are implementation-defined.
   std::mt19937_64 rng(opt.seed);
-  auto uniform = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  auto uniform = [&rng] { return uniform01(rng); };
   const double pi = 3.14159265358979323846;
   std::vector<double> a(opt.waves), k(opt.waves), phi(opt.waves);
   double sum = 0;
@@ -106,7 +104,7 @@ std::vector<Polyline> side_streets(const Route& route, double spacing, double le
   if (!(spacing > 0)) throw InputError("--side-streets must be > 0 metres (or 0 for none)");
   if (!(length > 0)) throw InputError("side streets: length must be > 0 metres");
   std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + 17);  // not the route's own stream
-  auto uniform = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  auto uniform = [&rng] { return uniform01(rng); };
   constexpr double kMaxTurn = 25.0 * 3.14159265358979323846 / 180.0;
   std::vector<Polyline> out;
   const double L = route.length();
@@ -145,7 +143,7 @@ int draw_width_class(const std::vector<double>& shares, double u) {
 std::vector<WidthStretch> width_stretches(const Route& route, const std::vector<double>& shares,
                                           std::uint64_t seed, int fixed) {
   std::mt19937_64 rng(seed * 0xD1B54A32D192ED03ull + 29);  // not the route's or side streets'
-  auto uniform = [&rng] { return static_cast<double>(rng() >> 11) * 0x1.0p-53; };
+  auto uniform = [&rng] { return uniform01(rng); };
   std::vector<WidthStretch> out;
   const double L = route.length();
   if (fixed >= 0) return {{0.0, L, fixed}};
@@ -154,7 +152,6 @@ std::vector<WidthStretch> width_stretches(const Route& route, const std::vector<
     out.push_back({s, e, draw_width_class(shares, uniform())});
     s = e;
   }
-  if (out.empty()) out.push_back({0.0, L, draw_width_class(shares, uniform())});
   return out;
 }
 

@@ -404,7 +404,7 @@ std::vector<FrontierSampler::SketchLine> FrontierSampler::sketch_lines(const Rou
     // Each street's class from its own stream, so the route's stretches do not shift them.
     std::mt19937_64 rng(opt.seed * 0xA24BAED4963EE407ull + 31);
     for (auto& p : side) {
-      const double u = static_cast<double>(rng() >> 11) * 0x1.0p-53;
+      const double u = uniform01(rng);
       const double r = opt.sketch_widths ? kRoadWidthCorridor_m[draw_width_class(shares, u)]
                                          : SketchParams{}.corridor_m;
       lines.push_back({std::move(p), r});

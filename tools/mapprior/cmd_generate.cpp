@@ -18,6 +18,7 @@
 #include "mapprior/core/interrupt.h"
 #include "mapprior/core/log.h"
 #include "mapprior/core/procedural_route.h"
+#include "mapprior/core/sketch.h"
 #include "mapprior/core/threads.h"
 #include "mapprior/core/version.h"
 #include "mapprior/io/export.h"
@@ -202,10 +203,17 @@ int run_generate(const GenerateArgs& a, const CLI::Option* length_opt,
                   "--out RUN, or pass --follow-with codes");
     std::string sketch_mode;
     TokenTransformer sketch = load_sampler(a.sketch_model, &sketch_mode);
-    if (sketch_mode != "refine-sketch-1step" && sketch_mode != "refine-sketch-widths-1step")
+    // The refine trainer names its models "refine-" + preset + "-1step" (with --one-step).
+    const std::string pre = "refine-", post = "-1step";
+    const bool framed = sketch_mode.size() > pre.size() + post.size() &&
+                        sketch_mode.compare(0, pre.size(), pre) == 0 &&
+                        sketch_mode.compare(sketch_mode.size() - post.size(), post.size(), post) == 0;
+    const std::string preset =
+        framed ? sketch_mode.substr(pre.size(), sketch_mode.size() - pre.size() - post.size()) : "";
+    if (!is_sketch_preset(preset))
       throw ModelError(a.sketch_model + ": a '" + sketch_mode + "' model, not the sketch model "
                        "(train sampler --mode refine --preset sketch-widths --one-step)");
-    frontier.sketch_widths = sketch_mode == "refine-sketch-widths-1step";
+    frontier.sketch_widths = preset == kSketchWidthsPreset;
     frontier.road_width = -1;
     for (int k = 0; k < kRoadWidthClasses; ++k)
       if (a.road_width == kRoadWidthNames[k]) frontier.road_width = k;

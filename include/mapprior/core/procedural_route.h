@@ -6,11 +6,18 @@
 //   CurvyRouteOptions opt;  opt.seed = 7;
 //   Route c = curvy_route(30000.0, opt);                // 30 km, same seed -> same route
 #include <cstdint>
+#include <random>
 #include <vector>
 
 #include "mapprior/core/route.h"
 
 namespace mapprior {
+
+// A uniform double in [0, 1) from the top 53 bits of one draw. std::mt19937_64 is specified bit
+// exactly but the standard distributions are not, so every seeded draw here goes through this.
+inline double uniform01(std::mt19937_64& rng) {
+  return static_cast<double>(rng() >> 11) * 0x1.0p-53;
+}
 
 struct CurvyRouteOptions {
   std::uint64_t seed = 1;
