@@ -26,6 +26,7 @@
 #include "mapprior/model/lr_schedule.h"
 #include "mapprior/model/transformer.h"
 #include "mapprior/model/vq_autoencoder.h"
+#include "token_run.h"
 
 namespace mapprior {
 
@@ -197,11 +198,6 @@ torch::Tensor to_scan_order(const torch::Tensor& codes, const torch::Tensor& ord
   return out;
 }
 
-struct TrainState {
-  long step = 0, samples = 0;
-  double wall_seconds = 0;
-};
-
 }  // namespace
 
 std::string weights_id(const fs::path& p) {
@@ -236,32 +232,16 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   opt.check();
   if (opt.mode == "refine") return train_refine(opt);
   torch::set_num_threads(thread_count());
-  if (opt.device == "cuda" && !torch::cuda::is_available())
-    throw InputError("--device cuda: no CUDA device is available to this LibTorch build; use "
-                     "--device cpu, or build against a CUDA LibTorch");
-  const torch::Device dev(opt.device == "cuda" ? torch::kCUDA : torch::kCPU);
+  const torch::Device dev = token_run::device_of(opt.device);
   const fs::path ckpt_path = opt.out / "checkpoint.pt";
   const fs::path weights_path = opt.out / "sampler.safetensors";
-  if (opt.resume && !fs::exists(ckpt_path))
-    throw InputError(ckpt_path.string() + ": no checkpoint to resume; drop --resume to start a new run");
-  if (!opt.resume && fs::exists(ckpt_path))
-    throw InputError(ckpt_path.string() + ": a run already exists here; pass --resume to continue "
-                     "it or choose another --out");
-  if (!fs::exists(opt.prior))
-    throw ModelError(opt.prior.string() + ": the prior's weights do not exist; train one with "
-                     "`mapprior train prior --data D --out RUN` (RUN/prior.safetensors)");
-  VQAutoencoder prior = load_prior(opt.prior);
-  prior->to(dev);
-  prior->eval();
-  for (auto& p : prior->parameters()) p.set_requires_grad(false);
+  token_run::check_run(ckpt_path, opt.resume);
+  VQAutoencoder prior = token_run::load_frozen_prior(opt.prior, dev);
   const PriorConfig& pc = prior->config();
 
   WindowDataset train(opt.data / "train.mpw");
   WindowDataset val(opt.data / "val.mpw");
-  for (const WindowDataset* ds : {&train, &val}) {
-    ds->require(pc.in_channels, pc.image_size, "the prior " + opt.prior.string(),
-                "build the dataset with the prior's window size or pass the prior trained on it");
-  }
+  token_run::require_windows(train, val, pc, opt.prior);
 
   // Config: the checkpoint's when resuming, else --config or the defaults, sized to the prior.
   TransformerConfig cfg;
@@ -309,26 +289,9 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   torch::optim::Adam adam(model->parameters(),
                           torch::optim::AdamOptions(opt.lr).betas({0.9, 0.95}));
   at::Generator gen = at::detail::createCPUGenerator(opt.seed);
-  TrainState st;
+  token_run::State st;
   if (opt.resume) {
-    torch::serialize::InputArchive a;
-    ckpt.read("model", a);
-    model->load(a);
-    ckpt.read("opt", a);
-    adam.load(a);
-    auto get = [&](const char* key) {
-      torch::Tensor t;
-      ckpt.read(key, t);
-      return t;
-    };
-    st.step = get("step").item<long>();
-    st.samples = get("samples").item<long>();
-    st.wall_seconds = get("wall_seconds").item<double>();
-    gen.set_state(get("rng"));
-    {
-      at::Generator global = at::detail::getDefaultCPUGenerator();
-      global.set_state(get("torch_rng"));
-    }
+    token_run::read_state(ckpt, *model, adam, st, gen);
     model->to(dev);
     log::info() << "resuming " << ckpt_path.string() << " at step " << st.step;
   }
@@ -375,40 +338,17 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   SamplerTrainResult res;
 
   auto card = [&]() {
-    nlohmann::json c;
+    nlohmann::json c = token_run::card_fields(opt, prior_id, static_cast<long>(train.size()), st, res.val_loss);
     c["model"] = "mapprior token transformer (frontier-expansion sampler)";
     c["mode"] = opt.mode;
-    c["version"] = MAPPRIOR_VERSION;
     c["prior"] = fs::absolute(opt.prior).lexically_normal().string();
-    c["prior_id"] = prior_id;
     c["prior_codebook_size"] = pc.codebook_size;
-    c["data"] = fs::absolute(opt.data).lexically_normal().string();
-    c["train_windows"] = train.size();
-    c["step"] = st.step;
-    c["samples"] = st.samples;
-    c["wall_seconds"] = st.wall_seconds;
-    c["device"] = opt.device;
-    c["batch_size"] = opt.batch_size;
-    c["lr"] = opt.lr;
-    c["lr_schedule"] = opt.lr_schedule;
-    c["seed"] = opt.seed;
-    c["val_loss"] = res.val_loss < 0 ? nlohmann::json(nullptr) : nlohmann::json(res.val_loss);
     return c;
   };
   auto save = [&](const char* why) {
     st.wall_seconds = wall_at_start + since(t0);
-    torch::serialize::OutputArchive root, m, o;
-    model->save(m);
-    adam.save(o);
-    root.write("model", m);
-    root.write("opt", o);
-    root.write("config", c10::IValue(cfg.to_json().dump()));
-    root.write("step", torch::tensor(static_cast<int64_t>(st.step)));
-    root.write("samples", torch::tensor(static_cast<int64_t>(st.samples)));
-    root.write("wall_seconds", torch::tensor(st.wall_seconds, torch::kDouble));
-    root.write("rng", gen.get_state());
-    // Dropout draws from the default generator: saved too, so a resumed run matches one run.
-    root.write("torch_rng", at::detail::getDefaultCPUGenerator().get_state());
+    torch::serialize::OutputArchive root;
+    token_run::write_state(root, *model, adam, cfg.to_json().dump(), st, gen);
     save_training_checkpoint(root, ckpt_path);
     train_codes.save(codes_path, prior_id);
     save_sampler(model, weights_path, opt.mode, card());
@@ -470,19 +410,9 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
     }
     if (st.step % opt.eval_every == 0) {
       res.val_loss = validate();
-      metrics << nlohmann::json({{"step", st.step},
-                                 {"time_s", wall_at_start + since(t0)},
-                                 {"val_loss", res.val_loss}})
-                     .dump()
-              << "\n"
-              << std::flush;
+      token_run::log_val_loss(metrics, st.step, wall_at_start + since(t0), res.val_loss);
     }
-    std::ostringstream s;
-    s << std::fixed << std::setprecision(3) << "loss " << (acc_n ? acc / acc_n : res.last_loss)
-      << (res.val_loss >= 0 ? ", val " : "");
-    if (res.val_loss >= 0) s << res.val_loss;
-    s << ", " << std::setprecision(1) << sps << " samples/s";
-    bar.set_status(s.str());
+    bar.set_status(token_run::status(acc_n ? acc / acc_n : res.last_loss, res.val_loss, sps));
     bar.tick();
     if (since(last_ckpt) >= opt.checkpoint_minutes * 60) {
       save("interval");
@@ -493,13 +423,7 @@ SamplerTrainResult train_sampler(const SamplerTrainOptions& opt) {
   if (acc_n > 0) res.last_loss = acc / acc_n;
   res.val_loss = validate();
   save("final");
-  res.step = st.step;
-  res.samples = samples_here;
-  res.seconds = since(t0);
-  res.samples_per_second = samples_here / std::max(1e-9, res.seconds);
-  if (res.interrupted)
-    log::info() << "interrupted at step " << st.step << "; saved " << ckpt_path.string()
-                << " (continue with --resume)";
+  token_run::finish(res, st, samples_here, since(t0), ckpt_path);
   return res;
 }
 
