@@ -54,10 +54,13 @@ void get(const nlohmann::json& j, const char* key, T& field) {
 void TransformerConfig::check() const {
   auto fail = [](const std::string& m) { throw ModelError(kWhere + m); };
   if (vocab_size < 2) fail("vocab_size must be >= 2 (the prior's codebook size)");
-  if (window < 1) fail("window must be >= 1 (the prior's latent grid side)");
+  // Upper bounds far above any model this tool trains (a 12 x 12 window), so that sizes read
+  // from a file cannot overflow the position counts (window^2 + cond_length) in int.
+  if (window < 1 || window > 256) fail("window must be in 1..256 (the prior's latent grid side)");
   if (orders < 1) fail("orders must be >= 1 (8 for the dihedral scan orders)");
   if ((cond_vocab_size > 0) != (cond_length > 0) || cond_vocab_size < 0 || cond_length < 0)
     fail("cond_vocab_size and cond_length must both be 0 (unconditional) or both > 0");
+  if (cond_length > 65536) fail("cond_length must be at most 65536 condition tokens");
   if (feature_channels < 0 || feature_embd < 0 || (feature_channels > 0) != (feature_embd > 0))
     fail("feature_channels and feature_embd must both be 0 (no features) or both > 0");
   if (n_layer < 1) fail("n_layer must be >= 1");

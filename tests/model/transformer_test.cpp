@@ -105,6 +105,21 @@ TEST(TransformerConfig, JsonRoundTripAndChecks) {
   EXPECT_THROW(c.check(), ModelError);
 }
 
+// fuzz/sampler_config_fuzz.cpp found {"window": 444444444}: accepted, and window^2 then
+// overflowed int in sequence_length(). Sizes now have upper bounds.
+TEST(TransformerConfig, SizesTooLargeForTheirPositionCountsAreModelErrors) {
+  auto j = TransformerConfig::tiny().to_json();
+  j["window"] = 444444444;
+  EXPECT_THROW(TransformerConfig::from_json(j).check(), ModelError);
+  j["window"] = 256;
+  EXPECT_NO_THROW(TransformerConfig::from_json(j).check());
+  EXPECT_EQ(TransformerConfig::from_json(j).z_length(), 65536);
+  j = TransformerConfig::tiny().to_json();
+  j["cond_vocab_size"] = 16;
+  j["cond_length"] = 2000000000;
+  EXPECT_THROW(TransformerConfig::from_json(j).check(), ModelError);
+}
+
 // As for PriorConfig (fuzz/prior_config_fuzz.cpp found it there; the sampler's copy had the same
 // cast): 1e10 for an int field was undefined behaviour and 2^32 + 2 wrapped to 2.
 TEST(TransformerConfig, NumbersOutsideIntAreModelErrors) {
